@@ -16,7 +16,8 @@ ALL_SCENES = sorted(SCENES.glob("*.py"))
 
 @pytest.mark.parametrize("scene", ALL_SCENES, ids=lambda p: p.stem)
 def test_every_scene_runs_a_few_steps(scene, tmp_path):
-    proc = run_cli(scene, "--t-end", "0.002", "--set", "l0=0.01", "--no-video", "--out", tmp_path)
+    coarse = [] if scene.stem == "poiseuille" else ["--set", "l0=0.01"]  # the 1 cm channel is 20 l0 wide already
+    proc = run_cli(scene, "--t-end", "0.002", *coarse, "--no-video", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "finished"

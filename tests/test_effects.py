@@ -54,3 +54,39 @@ def test_without_gravity_a_lattice_at_rest_stays_at_rest():
         solver.step()
     snap = solver.state.snapshot()
     assert abs(snap["x"][snap["id"].argsort()] - before).max() < 1e-7
+
+
+def test_body_force_along_x_carries_a_periodic_block_across_the_seam_unchanged():
+    """g_x alone on a block that fills one period: it translates as a whole (u = g_x t), wraps round
+    the seam, and every particle keeps its number density."""
+    import numpy as np
+
+    from tmps.geometry import Box, lattice_particles
+    from tmps.scene import Physics, Scene, SceneParams
+
+    p = SceneParams(l0=0.01, g=0.0, g_x=20.0, viscosity=False, dt=2e-4)
+    block = Box(0.0, 0.0, 0.2, 0.1)
+    particles = lattice_particles(p.l0, p.re_over_l0, Box(0.0, 0.0, 0.195, 0.1), [block], [])
+    scene = Scene(name="periodic block", params=p, physics=Physics.from_params(p, u_max=1.0),
+                  effects=p.effects(Effect.PERIODIC), particles=particles, domain=Box(0.0, -0.05, 0.2, 0.15),
+                  view=block)
+    assert scene.effects == {Effect.GRAVITY, Effect.PERIODIC}
+    solver = Solver(scene)
+    assert solver.grid.periodic and not Solver(lattice_block_scene()).grid.periodic
+    n_start = solver.state.snapshot()
+    n_start = n_start["n"][n_start["id"].argsort()]
+    for _ in range(500):
+        solver.step()
+    snap = solver.state.snapshot()
+    order = snap["id"].argsort()
+    t = solver.time
+    assert len(snap["id"]) == len(particles) and solver.counts()["left_domain"] == 0
+    np.testing.assert_allclose(snap["v"][:, 0], p.g_x * t, rtol=1e-4)
+    np.testing.assert_allclose(snap["v"][:, 1], 0.0, atol=1e-4 * p.g_x * t)  # f32 round-off of the 2 m/s translation
+    assert np.all((snap["x"][:, 0] >= 0.0) & (snap["x"][:, 0] < 0.2))
+    steps = solver.steps  # symplectic Euler (u first, then r with the new u): g dt^2 N (N + 1) / 2
+    shift = (particles.positions[:, 0] + p.g_x * p.dt**2 * steps * (steps + 1) / 2) % 0.2
+    np.testing.assert_allclose(snap["x"][order, 0], shift, atol=1e-4)
+    # a neighbour missed or counted twice at the seam changes n by its weight, >= 1.7% of n0 here
+    np.testing.assert_allclose(snap["n"][order], n_start, rtol=1e-3)
+    assert 0.5 * p.g_x * t * t > 0.09  # carried almost half a period: most particles crossed the seam

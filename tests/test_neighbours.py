@@ -1,15 +1,56 @@
-"""Neighbour search by counting sort equals brute force, with particles on cell edges and outside."""
+"""Neighbour search by counting sort equals brute force, with particles on cell edges and outside,
+and across the seam of a periodic domain."""
 import numpy as np
+import pytest
 import taichi as ti
 
+from tmps.errors import InputError
 from tmps.geometry import Box
 from tmps.neighbours import NeighbourGrid
 from tmps.state import ParticleState
 
 
-def brute_force(x, re):
-    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=-1)
+def brute_force(x, re, period=None):
+    rij = x[:, None, :] - x[None, :, :]
+    if period is not None:
+        rij[..., 0] -= period * np.round(rij[..., 0] / period)
+    d = np.linalg.norm(rij, axis=-1)
     return (d > 0) & (d < re)
+
+
+def load(state, x):
+    n = len(x)
+    state.particles.from_numpy({
+        "x": x.astype(np.float32), "v": np.zeros((n, 2), np.float32),
+        "p": np.zeros(n, np.float32), "n": np.zeros(n, np.float32), "kind": np.zeros(n, np.int32),
+        "id": np.arange(n, dtype=np.int32)})
+    state.n_live[None] = n
+
+
+def neighbour_moments(state, grid):
+    """count, sum of ids, of ids^2 and of ids^3 of each particle's neighbours, by particle id"""
+    moments = ti.Vector.field(4, ti.f64, shape=state.capacity)
+
+    @ti.func
+    def id_moments(i, j, rij, r, inv_r):  # terms must be pure: the sum masks candidates rather than branching
+        k = ti.cast(state.particles[j].id, ti.f64)
+        return ti.Vector([1.0, k, k * k, k * k * k], ti.f64)
+
+    @ti.kernel
+    def gather_neighbours():
+        for i in range(state.n_live[None]):
+            moments[state.particles[i].id] = grid.neighbour_sum(state.particles, i, id_moments,
+                                                                ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64))
+
+    gather_neighbours()
+    return moments.to_numpy()
+
+
+def assert_moments(got, near, alive):
+    for pid in np.flatnonzero(alive):
+        ids = np.flatnonzero(near[pid] & alive).astype(np.float64)
+        expected = [len(ids), ids.sum(), (ids**2).sum(), (ids**3).sum()]
+        np.testing.assert_array_equal(got[pid], expected, err_msg=f"particle {pid}")
 
 
 def test_binning_matches_brute_force_with_edge_and_outside_particles():
@@ -28,27 +69,10 @@ def test_binning_matches_brute_force_with_edge_and_outside_particles():
     n = len(x)
     state = ParticleState(n)
     grid = NeighbourGrid(domain, re, n)
-    moments = ti.Vector.field(4, ti.f64, shape=n)  # count, sum id, sum id^2, sum id^3 of the neighbours
-
-    @ti.func
-    def id_moments(i, j, rij, r, inv_r):  # terms must be pure: the sum masks candidates rather than branching
-        k = ti.cast(state.particles[j].id, ti.f64)
-        return ti.Vector([1.0, k, k * k, k * k * k], ti.f64)
-
-    @ti.kernel
-    def gather_neighbours():
-        for i in range(state.n_live[None]):
-            moments[state.particles[i].id] = grid.neighbour_sum(state.particles, i, id_moments,
-                                                                ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64))
-
-    state.particles.from_numpy({
-        "x": x.astype(np.float32), "v": np.zeros((n, 2), np.float32),
-        "p": np.zeros(n, np.float32), "n": np.zeros(n, np.float32), "kind": np.zeros(n, np.int32),
-        "id": np.arange(n, dtype=np.int32)})
-    state.n_live[None] = n
+    load(state, x)
     grid.bin(state)
-    assert grid.cell == cell
-    gather_neighbours()
+    assert grid.cell == (cell, cell)
+    got = neighbour_moments(state, grid)
 
     x32 = x.astype(np.float32).astype(np.float64)
     lo, hi = np.array(grid.origin), np.array(grid.origin) + cell * np.array([grid.nx, grid.ny])
@@ -59,12 +83,7 @@ def test_binning_matches_brute_force_with_edge_and_outside_particles():
 
     live_ids = state.particles.id.to_numpy()[: state.n_live[None]]
     assert sorted(live_ids) == sorted(np.flatnonzero(alive))
-    near = brute_force(np.where(np.isfinite(x32), x32, 1e9), re)
-    got = moments.to_numpy()
-    for pid in np.flatnonzero(alive):
-        ids = np.flatnonzero(near[pid] & alive).astype(np.float64)
-        expected = [len(ids), ids.sum(), (ids**2).sum(), (ids**3).sum()]
-        np.testing.assert_array_equal(got[pid], expected, err_msg=f"particle {pid}")
+    assert_moments(got, brute_force(np.where(np.isfinite(x32), x32, 1e9), re), alive)
     assert got[alive, 0].max() >= 50  # the cluster: many particles per cell, none dropped
 
 
@@ -85,9 +104,41 @@ def test_records_are_sorted_by_cell_and_keep_their_data():
     np.testing.assert_array_equal(snap["x"], x[ids])
     np.testing.assert_array_equal(snap["v"], v[ids])
     np.testing.assert_array_equal(snap["kind"], ids % 3)
-    cells = np.floor(snap["x"] / grid.cell).astype(int)
+    cells = np.floor(snap["x"] / np.array(grid.cell)).astype(int)
     cell_id = cells[:, 1] * grid.nx + cells[:, 0]
     assert np.all(np.diff(cell_id) >= 0)
     # within a cell the previous order is kept (deterministic sums)
     same = np.diff(cell_id) == 0
     assert np.all(np.diff(ids)[same] > 0)
+
+
+def test_periodic_grid_wraps_positions_and_finds_neighbours_across_the_seam():
+    rng = np.random.default_rng(3)
+    re, period = 0.021, 0.1
+    domain = Box(0.0, 0.0, period, 0.05)
+    inside = rng.uniform([0, 0], [period, 0.05], size=(600, 2))
+    # at the seam, and a little past either end (moved since the last bin): wrapped, not lost
+    seam = np.array([[0.0, 0.02], [1e-4, 0.03], [period - 1e-4, 0.03], [-0.002, 0.01], [period + 0.003, 0.01]])
+    x = np.concatenate([inside, seam])
+    n = len(x)
+    state = ParticleState(n)
+    grid = NeighbourGrid(domain, re, n, periodic_x=True)
+    assert grid.nx == 9 and abs(grid.cell[0] * grid.nx - period) < 1e-12  # the cells tile the period
+    load(state, x)
+    grid.bin(state)
+    assert state.n_live[None] == n and grid.n_left[None] == 0
+    snap = state.snapshot()
+    wrapped = np.empty_like(x)
+    wrapped[snap["id"]] = snap["x"]
+    assert np.all((wrapped[:, 0] >= 0.0) & (wrapped[:, 0] < period))
+    np.testing.assert_allclose(wrapped[-2:, 0], [period - 0.002, 0.003], atol=1e-6)
+    got = neighbour_moments(state, grid)
+    near = brute_force(wrapped.astype(np.float64), re, period)
+    across = near & (np.abs(wrapped[:, None, 0] - wrapped[None, :, 0]) > period / 2)
+    assert across.sum() > 100  # many pairs are neighbours only through the seam
+    assert_moments(got, near, np.ones(n, bool))
+
+
+def test_periodic_domain_narrower_than_the_window_is_refused():
+    with pytest.raises(InputError, match="periodic domain must be at least"):
+        NeighbourGrid(Box(0.0, 0.0, 0.04, 0.05), 0.021, 10, periodic_x=True)

@@ -15,6 +15,7 @@ class Effect(str, Enum):
     OUTFLOW = "outflow"  # fluid past an outlet line is removed and its slot reused
     COLLISION = "collision"  # approaching particles closer than a distance exchange momentum
     TIME_STEP_GUARD = "time_step_guard"  # Courant, viscous and body-force limits checked every step
+    PERIODIC = "periodic"  # the domain's x-extent is one period: what leaves one end enters the other
 
     def __str__(self) -> str:
         return self.value

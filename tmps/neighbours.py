@@ -9,26 +9,42 @@ it is deactivated and counted in ``n_left``. VACANT slots (removed particles) go
 The search window reaches r_e + ``skin`` from a particle's cell. The binning stays exact while no
 particle has moved more than ``skin`` since the last ``bin`` (any pair closer than r_e is then still
 inside the window), so a caller may skip re-binning after small moves; see ``Solver.step``.
+
+With ``periodic_x`` the domain's x-extent is one period: ``bin`` wraps positions into it, the cells
+tile it exactly (their width is the period over a whole number of columns), the search window wraps
+round the seam, and pair vectors take the nearest image.
 """
 import math
 
 import taichi as ti
 
+from tmps.errors import require
 from tmps.geometry import Box
 from tmps.runtime import serialize_light_loops
 
 
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, domain: Box, re: float, capacity: int, skin: float = 0.0, cells_per_radius: int = 2):
+    def __init__(self, domain: Box, re: float, capacity: int, skin: float = 0.0, cells_per_radius: int = 2,
+                 periodic_x: bool = False):
         self.skin = float(skin)
         # Cells of (r_e + skin) / k, searched k cells either way: a (2k + 1)^2-cell window spans
         # (2 + 1/k) (r_e + skin) across, so k = 2 visits 31% fewer candidates than k = 1.
         self.reach = int(cells_per_radius)
-        self.cell = self.cell_size(re, skin, cells_per_radius)
+        size = self.cell_size(re, skin, cells_per_radius)
         self.origin = (domain.x0, domain.y0)
-        self.nx = max(1, int(math.ceil(domain.width / self.cell)))
-        self.ny = max(1, int(math.ceil(domain.height / self.cell)))
+        self.periodic = bool(periodic_x)
+        self.period = float(domain.width)
+        if self.periodic:
+            self.nx = int(math.floor(domain.width / size))
+            require(self.nx >= 2 * self.reach + 1, "domain width", domain.width,
+                    f"a periodic domain must be at least {(2 * self.reach + 1) * size:.4g} m wide "
+                    f"({2 * self.reach + 1} cells of (r_e + skin) / {self.reach})")
+            self.cell = (domain.width / self.nx, size)
+        else:
+            self.nx = max(1, int(math.ceil(domain.width / size)))
+            self.cell = (size, size)
+        self.ny = max(1, int(math.ceil(domain.height / size)))
         self.n_cells = self.nx * self.ny
         self.re2 = float(re) * float(re)
         self.r2_floor = 1e-8 * self.re2  # keeps the weights finite where a pair is masked out
@@ -49,7 +65,13 @@ class NeighbourGrid:
 
     @ti.func
     def cell_coords(self, x):
-        return ti.floor((x - ti.math.vec2(self.origin)) / self.cell, ti.i32)
+        return ti.floor((x - ti.math.vec2(self.origin)) / ti.math.vec2(self.cell), ti.i32)
+
+    @ti.func
+    def nearest_image(self, rij):
+        if ti.static(self.periodic):
+            rij.x -= self.period * ti.round(rij.x / self.period)
+        return rij
 
     @ti.kernel
     def _bin(self, particles: ti.template(), scratch: ti.template(), n_live: ti.template()):
@@ -61,6 +83,9 @@ class NeighbourGrid:
         ti.loop_config(serialize=self.serial)
         for i in range(n):
             x = particles[i].x
+            if ti.static(self.periodic):
+                x.x = self.origin[0] + (x.x - self.origin[0]) % self.period
+                particles[i].x = x
             c = self.dead
             if particles[i].kind >= 0:  # VACANT slots go to the dead bucket uncounted
                 if ti.math.isnan(x).any() or ti.math.isinf(x).any():
@@ -68,6 +93,8 @@ class NeighbourGrid:
                     ti.atomic_add(self.n_left[None], 1)
                 else:
                     ij = self.cell_coords(x)
+                    if ti.static(self.periodic):
+                        ij.x = ti.min(ij.x, self.nx - 1)  # round-off at the seam
                     if 0 <= ij.x < self.nx and 0 <= ij.y < self.ny:
                         c = ij.y * self.nx + ij.x
                     else:
@@ -125,6 +152,18 @@ class NeighbourGrid:
         self._bin(state.particles, state.scratch, state.n_live)
 
     @ti.func
+    def _sum_over(self, particles: ti.template(), i, xi, first, last, term: ti.template(), acc, init):
+        """Add ``term`` over the slots [first, last) (one row's run of cells) to ``acc``."""
+        for j in range(first, last):
+            rij = self.nearest_image(particles[j].x - xi)
+            r2 = rij.dot(rij)
+            inside = (r2 > 0.0) & (r2 < self.re2)
+            # branch-free: in a disordered flow "inside" is unpredictable, a select is cheaper
+            inv_r = ti.rsqrt(ti.max(r2, self.r2_floor))
+            acc += ti.select(inside, term(i, j, rij, r2 * inv_r, inv_r), init * 0)
+        return acc
+
+    @ti.func
     def neighbour_sum(self, particles: ti.template(), i, term: ti.template(), init):
         """Sum ``term(i, j, r_ij, |r_ij|, 1 / |r_ij|)`` over particles j != i with 0 < |r_ij| < r_e.
 
@@ -135,16 +174,18 @@ class NeighbourGrid:
         acc = init
         xi = particles[i].x
         ij = self.cell_coords(xi)
-        lo_col = ti.max(ij.x - self.reach, 0)
-        hi_col = ti.min(ij.x + self.reach, self.nx - 1)
+        lo, hi = ij.x - self.reach, ij.x + self.reach
         for dy in ti.static(range(-self.reach, self.reach + 1)):
             row = ij.y + dy
             if 0 <= row < self.ny:
-                for j in range(self.start[row * self.nx + lo_col], self.start[row * self.nx + hi_col + 1]):
-                    rij = particles[j].x - xi
-                    r2 = rij.dot(rij)
-                    inside = (r2 > 0.0) & (r2 < self.re2)
-                    # branch-free: in a disordered flow "inside" is unpredictable, a select is cheaper
-                    inv_r = ti.rsqrt(ti.max(r2, self.r2_floor))
-                    acc += ti.select(inside, term(i, j, rij, r2 * inv_r, inv_r), init * 0)
+                base = row * self.nx
+                acc = self._sum_over(particles, i, xi, self.start[base + ti.max(lo, 0)],
+                                     self.start[base + ti.min(hi, self.nx - 1) + 1], term, acc, init)
+                if ti.static(self.periodic):  # the part of the window past the seam wraps round
+                    if lo < 0:
+                        acc = self._sum_over(particles, i, xi, self.start[base + lo + self.nx],
+                                             self.start[base + self.nx], term, acc, init)
+                    elif hi >= self.nx:
+                        acc = self._sum_over(particles, i, xi, self.start[base],
+                                             self.start[base + hi - self.nx + 1], term, acc, init)
         return acc

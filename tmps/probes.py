@@ -198,3 +198,63 @@ class EnergyBudget:
                 "energy_final_over_initial": float(mechanical[-1] / mechanical[0]),
                 "energy_with_elastic_max_over_initial": float(total.max() / total[0]),
                 "ledger_balanced_at_every_sample": self.ledger_ok}
+
+
+class ChannelProfile:
+    """Start-up of plane Poiseuille flow between two walls a ``gap`` apart, driven by a body force
+    g_x from rest, against the series solution:
+
+        u(y, t) = g_x y (H - y) / (2 nu) - sum over odd k of 4 g_x H^2 / (nu pi^3 k^3) sin(k pi y / H)
+                  exp(-k^2 pi^2 nu t / H^2).
+
+    At each sample the mean u_x of the fluid in layers of one l0 is compared with u(y, t) at the
+    layer centres; the error is the RMS over layers, relative to the steady centreline speed
+    u_c = g_x H^2 / (8 nu), and the run's figure is its RMS over all samples at t > 0.
+    """
+
+    def __init__(self, gap, g_x, nu, l0, interval=0.01, terms=199):
+        self.gap, self.g_x, self.nu, self.l0, self.interval = gap, g_x, nu, l0, interval
+        self.n_layers = int(round(gap / l0))
+        self.z = (np.arange(self.n_layers) + 0.5) * l0
+        self.u_centre = g_x * gap * gap / (8.0 * nu)
+        self.k = np.arange(1, terms + 1, 2)
+        self.rows, self.last = [], None
+
+    def exact(self, y, t):
+        y = np.asarray(y, np.float64)[:, None]
+        H, k = self.gap, self.k[None, :]
+        series = 4.0 * self.g_x * H * H / (self.nu * math.pi**3 * k**3) * np.sin(k * math.pi * y / H) \
+            * np.exp(-(k * math.pi / H) ** 2 * self.nu * t)
+        return self.g_x * y[:, 0] * (H - y[:, 0]) / (2.0 * self.nu) - series.sum(axis=1)
+
+    def sample(self, sim, snap):
+        t = sim.solver.time
+        if t <= 0.0:
+            return
+        fluid = snap["kind"] == Kind.FLUID
+        y = snap["x"][fluid, 1].astype(np.float64)
+        u = snap["v"][fluid, 0].astype(np.float64)
+        layer = np.clip(np.floor(y / self.l0).astype(int), 0, self.n_layers - 1)
+        hits = np.bincount(layer, minlength=self.n_layers)
+        mean = np.bincount(layer, weights=u, minlength=self.n_layers) / np.maximum(hits, 1)
+        exact = self.exact(self.z, t)
+        error = float(np.sqrt(np.mean((mean - exact) ** 2)) / self.u_centre)
+        self.rows.append((t, error, float(mean.max()), float(exact.max())))
+        self.last = (t, mean, exact)
+
+    def finish(self, out_dir: Path) -> dict:
+        write_csv(out_dir / "channel_error.csv", ["t_s", "rms_error_over_u_centre", "u_max_m_per_s", "u_max_exact_m_per_s"],
+                  [(f"{t:.5f}", f"{e:.6g}", f"{u:.6g}", f"{x:.6g}") for t, e, u, x in self.rows])
+        if not self.rows:
+            return {"channel_samples": 0}
+        t, mean, exact = self.last
+        write_csv(out_dir / "channel_profile.csv", ["y_m", "u_m_per_s", "u_exact_m_per_s"],
+                  [(f"{y:.6g}", f"{u:.6g}", f"{x:.6g}") for y, u, x in zip(self.z, mean, exact)])
+        errors = np.array([row[1] for row in self.rows])
+        return {"channel_samples": len(self.rows),
+                "channel_u_centre_steady_m_per_s": self.u_centre,
+                "channel_rms_error": float(np.sqrt(np.mean(errors**2))),
+                "channel_final_error": float(errors[-1]),
+                "channel_final_t_s": t,
+                "channel_final_u_max_m_per_s": float(mean.max()),
+                "channel_final_u_max_exact_m_per_s": float(exact.max())}

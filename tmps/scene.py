@@ -29,7 +29,8 @@ class SceneParams:
     mach: float = 0.2  # Mach number used by eq. (11) when c is None
     rho: float = 1000.0  # density rho0 [kg/m^3]
     nu: float = 1.301e-6  # kinematic viscosity [m^2/s]
-    g: float = 9.81  # gravitational acceleration [m/s^2]
+    g: float = 9.81  # gravitational acceleration [m/s^2], along -y
+    g_x: float = 0.0  # body force along +x [m/s^2] (g sin(slope) for a channel on a slope)
     t_end: float = 1.0  # simulated time [s]
     fps: float = 30.0  # video frames per simulated second
     speed_max: float = 2.0  # top of the colour scale [m/s]
@@ -51,6 +52,7 @@ class SceneParams:
         require(self.rho > 0, "rho", self.rho, "density must be > 0 kg/m^3")
         require(self.nu >= 0, "nu", self.nu, "kinematic viscosity must be >= 0 m^2/s")
         require(self.g >= 0, "g", self.g, "gravity must be >= 0 m/s^2")
+        require(abs(self.g_x) <= 100.0, "g_x", self.g_x, "body force along x must be in [-100, 100] m/s^2")
         require(self.t_end > 0, "t_end", self.t_end, "simulated time must be > 0 s")
         require(self.fps > 0, "fps", self.fps, "frame rate must be > 0 per simulated second")
         require(self.speed_max > 0, "speed_max", self.speed_max, "colour range top must be > 0 m/s")
@@ -63,7 +65,7 @@ class SceneParams:
 
     def effects(self, *extra) -> frozenset:
         """The effects these parameters switch on, with the scene's own ``extra`` ones."""
-        named = {Effect.GRAVITY} if self.g > 0 else set()
+        named = {Effect.GRAVITY} if self.g > 0 or self.g_x != 0 else set()
         if self.viscosity and self.nu > 0:
             named.add(Effect.VISCOSITY)
         if self.collision:
@@ -84,13 +86,14 @@ class Physics:
     rho: float
     nu: float
     g: float
+    g_x: float = 0.0
 
     @classmethod
     def from_params(cls, p: SceneParams, u_max: float) -> "Physics":
         """Sound speed from the scene's c, or from eq. (11) c = u_max / Mach with the scene's u_max."""
         c = p.c if p.c is not None else u_max / p.mach
         require(c > 0, "c", c, "sound speed must be > 0 m/s")
-        return cls(l0=p.l0, re=p.re_over_l0 * p.l0, dt=p.dt, c=c, rho=p.rho, nu=p.nu, g=p.g)
+        return cls(l0=p.l0, re=p.re_over_l0 * p.l0, dt=p.dt, c=c, rho=p.rho, nu=p.nu, g=p.g, g_x=p.g_x)
 
 
 @dataclass(frozen=True)

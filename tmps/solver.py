@@ -8,8 +8,9 @@ One step:
 
 Inflow and outflow act between stages 1 and 2: inflow particles move at their prescribed velocity
 and turn FLUID past the inlet, fluid past the outlet is removed, and new inflow columns are
-appended, all before the binning at r*. Effects the scene does not name are neither compiled
-(``ti.static`` switches) nor launched.
+appended, all before the binning at r*. With Effect.PERIODIC the domain's x-extent is one period
+(the neighbour grid wraps positions and pairs, see neighbours.py). Effects the scene does not name
+are neither compiled (``ti.static`` switches) nor launched. The body force is (g_x, -g).
 
 Particle ledger (water = FLUID and INFLOW particles): created = present + removed + left_domain,
 exactly, at every step.
@@ -54,7 +55,7 @@ class Solver:
         self.c2 = ph.c * ph.c  # eq. (9)
         self.rho0 = ph.rho
         self.nu = ph.nu
-        self.g = (0.0, -ph.g)
+        self.g = (ph.g_x, -ph.g)
         self.serial = serialize_light_loops()  # O(1)-per-particle loops
         self.inflow = scene.inflow if Effect.INFLOW in self.effects else None
         self.outflow = scene.outflow if Effect.OUTFLOW in self.effects else None
@@ -74,7 +75,8 @@ class Solver:
         self.state = ParticleState(capacity)
         # The correction (stage 4) moves particles by dt^2 |grad P| / rho0, far less than this skin,
         # so the cells binned at r* still hold every pair of r^{n+1} for the next step's Laplacian.
-        self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0)
+        self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0,
+                                  periodic_x=Effect.PERIODIC in self.effects)
         self.max_shift = ti.field(float, shape=())  # largest correction move since the last bin
         self.acc = ti.Vector.field(DIM, float, shape=capacity)  # per-particle sum of a stage
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near

@@ -40,7 +40,7 @@ class TimeStepGuard:
     def __call__(self, sim):
         solver = sim.solver
         # before the first step only the sound speed, viscosity and gravity are known
-        speed, acceleration = solver.step_extremes() if solver.steps else (0.0, self.physics.g)
+        speed, acceleration = solver.step_extremes() if solver.steps else (0.0, math.hypot(self.physics.g, self.physics.g_x))
         found = limits(self.physics, speed, acceleration)
         name = min(found, key=found.get)
         allowed = found[name]

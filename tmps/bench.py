@@ -6,7 +6,6 @@ Prints ns per particle-step (per fluid particle), particle-steps per second and 
 figures are medians over the repeats.
 """
 import argparse
-import resource
 import statistics
 import time
 from pathlib import Path
@@ -14,12 +13,8 @@ from pathlib import Path
 import taichi as ti
 
 from tmps import runtime
+from tmps.runtime import peak_rss_mib
 from tmps.scene import SCENES_DIR
-
-
-
-def peak_rss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main(argv=None) -> int:

@@ -60,6 +60,36 @@ class Snapshots:
         return self.data
 
 
+class Assembly:
+    """A scene's solver and simulation loop with the callbacks a run has: diagnostics, the time-step
+    guard (with Effect.TIME_STEP_GUARD), the probes and, with ``video``, the frames."""
+
+    def __init__(self, scene, out_dir: Path, video: bool = True, restored=None):
+        p = scene.params
+        self.renderer = Renderer(scene.view, p.frame_width, p.l0, p.speed_max) if video else None  # fields first
+        self.solver = solver = Solver(scene)
+        self.sim = sim = Simulation(solver, p.t_end, solids=scene.solids)
+        self.diagnostics = restored["diagnostics"] if restored else Diagnostics(scene.physics)
+        snapshots = Snapshots(solver.state)
+        sim.add("diagnostics", StepInterval(DIAGNOSTIC_STEPS),
+                lambda s: self.diagnostics(s, snapshots.get(s.solver.steps)))
+        self.guard = None
+        if solver.guard:
+            self.guard = restored["guard"] if restored else TimeStepGuard(scene.physics, p.time_step_guard)
+            sim.add("time step guard", StepInterval(1), self.guard)
+        for k, probe in enumerate(scene.probes):
+            sim.add(f"probe {k}", TimeInterval(probe.interval),
+                    lambda s, probe=probe: probe.sample(s, snapshots.get(s.solver.steps)))
+        self.writer, self.last_frame = None, None
+        if self.renderer is not None:
+            self.writer = VideoWriter(Path(out_dir) / f"{scene.name}.mp4", p.fps)
+            sim.add("frames", TimeInterval(1.0 / p.fps), self.write_frame)
+
+    def write_frame(self, sim) -> None:
+        self.last_frame = self.renderer.frame(sim.solver.state, sim.solver.time)
+        self.writer.write(self.last_frame)
+
+
 def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, checkpoint_every: float = None,
               resume: Path = None) -> dict:
     """Run ``scene`` to its t_end, writing video, probe files and summary.json into ``out_dir``.
@@ -69,35 +99,14 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
     up writes the last state that passed the checks as ``last_good.npz``.
     """
     out_dir = Path(out_dir)
-    p = scene.params
     precision = runtime.precision()
     restored = None
     if resume is not None:
         restored = checkpoint.load(resume, scene, precision)  # before anything is written
         scene = replace(scene, probes=restored[1]["probes"])
     out_dir.mkdir(parents=True, exist_ok=True)
-    renderer = Renderer(scene.view, p.frame_width, p.l0, p.speed_max) if video else None  # fields first
-    solver = Solver(scene)
-    sim = Simulation(solver, p.t_end, solids=scene.solids)
-    diagnostics = restored[1]["diagnostics"] if restored else Diagnostics(scene.physics)
-    snapshots = Snapshots(solver.state)
-    sim.add("diagnostics", StepInterval(DIAGNOSTIC_STEPS), lambda s: diagnostics(s, snapshots.get(s.solver.steps)))
-    guard = None
-    if solver.guard:
-        guard = restored[1]["guard"] if restored else TimeStepGuard(scene.physics, p.time_step_guard)
-        sim.add("time step guard", StepInterval(1), guard)
-    for k, probe in enumerate(scene.probes):
-        sim.add(f"probe {k}", TimeInterval(probe.interval),
-                lambda s, probe=probe: probe.sample(s, snapshots.get(s.solver.steps)))
-    writer, last_frame = None, {}
-    if renderer is not None:
-        writer = VideoWriter(out_dir / f"{scene.name}.mp4", p.fps)
-
-        def write_frame(s):
-            last_frame["image"] = renderer.frame(s.solver.state, s.solver.time)
-            writer.write(last_frame["image"])
-
-        sim.add("frames", TimeInterval(1.0 / p.fps), write_frame)
+    run = Assembly(scene, out_dir, video, restored[1] if restored else None)
+    solver, sim, diagnostics, guard, writer = run.solver, run.sim, run.diagnostics, run.guard, run.writer
 
     def state_of_callbacks():
         return {"probes": scene.probes, "diagnostics": diagnostics, "schedules": sim.schedules(),
@@ -134,7 +143,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         from PIL import Image
 
         with atomic_path(out_dir / f"{scene.name}.png") as tmp:
-            Image.fromarray(last_frame["image"]).save(tmp)
+            Image.fromarray(run.last_frame).save(tmp)
         outputs.append(f"{scene.name}.png")
     figures = {}
     for probe in scene.probes:
@@ -160,6 +169,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         "ns_per_particle_step": 1e9 * sim.wall_time / particle_steps if steps else None,
         "particle_steps_per_s": particle_steps / sim.wall_time if steps and sim.wall_time > 0 else None,
         "particle_step_counts": "fluid particles x steps; wall time includes diagnostics, probes and video",
+        "peak_memory_MiB": runtime.peak_rss_mib(),
         **diagnostics.figures(),
         **(guard.figures() if guard else {}),
         "video_frames": writer.frames if writer is not None else 0,

@@ -1,5 +1,7 @@
 """Taichi initialisation (once per process: the command line, a benchmark or a test fixture) and
 what the kernels need to know of the backend."""
+import resource
+
 import taichi as ti
 
 ARCHS = ("cpu", "cuda", "vulkan")
@@ -24,3 +26,8 @@ def arch_name() -> str:
 
 def precision() -> str:
     return "f64" if ti.lang.impl.current_cfg().default_fp == ti.f64 else "f32"
+
+
+def peak_rss_mib() -> float:
+    """Peak resident memory of this process so far [MiB] (Linux reports ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

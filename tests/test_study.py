@@ -1,0 +1,78 @@
+"""The accuracy-versus-cost study in its quick mode (python -m tmps.study --quick, a few minutes):
+it runs, writes its table, plot and record, and errors fall as l0 falls.
+
+Where the answer is analytical (still tank: rho g (H - z); channel: the series solution) the error
+itself must fall with l0. The dam-break front is compared with an experiment that the converged
+scheme leads by about 11% (README, dam break), so its error against the experiment
+need not fall; there the front itself must converge: it changes less from 10 to 5 mm than from 20
+to 10 mm.
+"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    done = subprocess.run([sys.executable, "-m", "tmps.study", "--quick", "--out", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=900, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    return out, json.loads((out / "study.json").read_text())
+
+
+def levels(record, problem):
+    return [r for r in record["rows"][problem] if r["knob"] == "l0"]
+
+
+def test_writes_table_plot_and_record(study):
+    out, record = study
+    table = (out / "accuracy_cost.md").read_text()
+    for heading in ("Still tank", "Dam-break surge front", "Poiseuille", "Drop flume", "The cost of each effect"):
+        assert heading in table
+    png = (out / "accuracy_cost.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+    for rows in record["rows"].values():
+        for r in rows:
+            assert r["status"].startswith("finished"), r
+            assert r["wall_s"] > 0 and r["particle_steps_per_s"] > 0 and r["peak_memory_MiB"] > 50
+            assert r["fluid_particles"] > 0
+
+
+@pytest.mark.parametrize("problem", ["still_tank", "channel"])
+def test_analytical_errors_fall_as_l0_falls(study, problem):
+    _, record = study
+    errors = [r["error"] for r in levels(record, problem)]
+    assert len(errors) == 3 and all(np.diff(errors) < 0), errors
+    assert record["orders"][problem] > 0.5
+
+
+def test_dam_break_front_converges(study):
+    _, record = study
+    z = [np.array(r["front_Z"]) for r in levels(record, "dam_break")]
+    assert np.abs(z[2] - z[1]).max() < np.abs(z[1] - z[0]).max()
+
+
+def test_flume_balances_its_discharge_and_costs_are_measured(study):
+    _, record = study
+    q = record["flume"]["q_out_m2s"]
+    assert all(e < 0.05 for e in q["errors"]), q
+    assert all(v is not None for v in record["flume"]["h_out_m"]["values"])
+    costs = {c["effect"]: c for c in record["effect_costs"]["costs"]}
+    assert len(costs) == 6 and all(np.isfinite(c["cost_ms_per_step"]) for c in costs.values())
+    assert costs["collision model"]["cost_ms_per_step"] > 0  # an extra neighbour sum per step
+
+
+def test_unknown_problem_is_refused_before_anything_runs(tmp_path):
+    out = tmp_path / "study"
+    done = subprocess.run([sys.executable, "-m", "tmps.study", "--problems", "tank", "--out", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "--problems" in done.stderr and "still_tank" in done.stderr
+    assert not out.exists()

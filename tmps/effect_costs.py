@@ -1,0 +1,164 @@
+"""The time per step of each effect, measured by switching it off and on.
+
+    python -m tmps.effect_costs [--l0 0.005] [--steps 2000] [--warmup 100] [--rounds 3] [--out DIR]
+
+The scene is the plunging-jet flume (scenes/plunging.py) from its start. The reference is the
+solver with the scene's own effects (gravity, viscosity, inflow, outflow) and the blow-up checks,
+without probes or video. Each variant changes one thing: viscosity or inflow and outflow off
+(their cost is the reference's time less the variant's), collision, the time-step guard, the
+flume's probes or the video on (the variant's time less the reference's). Each measurement is a
+fresh process that steps ``warmup`` steps (kernels compile), then times ``steps`` steps; the
+variants take turns for ``rounds`` rounds, so that the machine's drift spreads over all of them,
+and the medians are compared.
+"""
+import argparse
+from dataclasses import dataclass, replace
+import json
+import os
+from pathlib import Path
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+from tmps.effects import Effect
+from tmps.scene import SCENES_DIR
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str
+    effect: str  # what the difference from the reference measures
+    sets: tuple = ()
+    sign: int = 1  # +1: the variant adds the effect; -1: the variant removes it
+    no_inflow: bool = False
+    probes: bool = False
+    video: bool = False
+
+
+REFERENCE = Variant("reference", "solver with gravity, viscosity, inflow, outflow and blow-up checks", sign=0)
+VARIANTS = (
+    REFERENCE,
+    Variant("no viscosity", "viscosity, eq. (4)", ("viscosity=false",), sign=-1),
+    Variant("no inflow/outflow", "inflow and outflow", no_inflow=True, sign=-1),
+    Variant("collision", "collision model", ("collision=true",)),
+    Variant("time-step guard", "time-step guard (adapt)", ("time_step_guard=adapt",)),
+    Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
+    Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
+)
+
+
+def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "cpu") -> dict:
+    """Step the flume variant in this process; returns seconds per step over the timed steps."""
+    import taichi as ti
+
+    from tmps import runtime
+    from tmps.run import Assembly
+    from tmps.scene import load_scene
+
+    scene = load_scene(SCENES_DIR / "plunging.py", (f"l0={l0}",) + variant.sets)
+    if variant.no_inflow:  # the inflow zone's particles stay where they are, as a wall would
+        scene = replace(scene, effects=scene.effects - {Effect.INFLOW, Effect.OUTFLOW}, inflow=None, outflow=None)
+    if not variant.probes:
+        scene = replace(scene, probes=())
+    runtime.init(arch)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Assembly(scene, Path(tmp), video=variant.video)
+        sim, solver = run.sim, run.solver
+        sim.t_end = warmup * solver.dt
+        sim.run()
+        ti.sync()
+        fluid = solver.counts()["fluid"]
+        start_steps, t0 = solver.steps, time.perf_counter()
+        sim.t_end = solver.time + steps * solver.dt
+        status = sim.run()
+        ti.sync()
+        elapsed = time.perf_counter() - t0
+        if run.writer is not None:
+            run.writer.close()
+    timed = solver.steps - start_steps
+    return {"variant": variant.name, "status": status, "steps": timed, "fluid": fluid,
+            "s_per_step": elapsed / max(timed, 1)}
+
+
+def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cpu", log=print) -> dict:
+    """Rounds of fresh processes, one per variant; returns per-variant medians and the costs."""
+    times = {v.name: [] for v in VARIANTS}
+    fluid = {}
+    for r in range(rounds):
+        for v in VARIANTS:
+            cmd = [sys.executable, "-m", "tmps.effect_costs", "--variant", v.name, "--l0", str(l0),
+                   "--steps", str(steps), "--warmup", str(warmup), "--arch", arch]
+            done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+            if done.returncode != 0:
+                raise RuntimeError(f"effect cost variant {v.name!r} failed:\n{done.stderr[-2000:]}")
+            row = json.loads(done.stdout.strip().splitlines()[-1])
+            times[v.name].append(row["s_per_step"])
+            fluid[v.name] = row["fluid"]
+            log(f"  effect costs round {r + 1}/{rounds}: {v.name:18s} {1e3 * row['s_per_step']:.3f} ms per step")
+    median = {name: statistics.median(values) for name, values in times.items()}
+    ref = median[REFERENCE.name]
+    costs = []
+    for v in VARIANTS[1:]:
+        cost = v.sign * (median[v.name] - ref)
+        costs.append({"effect": v.effect, "variant": v.name, "ms_per_step_variant": 1e3 * median[v.name],
+                      "ms_per_step_reference": 1e3 * ref, "cost_ms_per_step": 1e3 * cost,
+                      "cost_fraction_of_reference": cost / ref, "runs": times[v.name]})
+    return {"scene": "plunging.py", "l0": l0, "steps_timed": steps, "warmup_steps": warmup, "rounds": rounds,
+            "fluid_particles": fluid[REFERENCE.name], "reference_ms_per_step": 1e3 * ref,
+            "reference_runs": times[REFERENCE.name], "costs": costs}
+
+
+def table(result: dict) -> str:
+    lines = [f"Flume (scenes/plunging.py) at l0 = {1e3 * result['l0']:g} mm, {result['fluid_particles']} fluid "
+             f"particles at the start; {result['steps_timed']} steps timed after {result['warmup_steps']}, "
+             f"median of {result['rounds']} rounds. Reference: {REFERENCE.effect}, "
+             f"{result['reference_ms_per_step']:.3f} ms per step.", "",
+             "| effect | measured as | ms per step with it | without it | cost [ms per step] | cost / reference |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for c in result["costs"]:
+        v = next(v for v in VARIANTS if v.name == c["variant"])
+        on, off = (c["ms_per_step_reference"], c["ms_per_step_variant"]) if v.sign < 0 else \
+            (c["ms_per_step_variant"], c["ms_per_step_reference"])
+        how = "switched off" if v.sign < 0 else "switched on"
+        lines.append(f"| {c['effect']} | {how} | {on:.3f} | {off:.3f} | {c['cost_ms_per_step']:+.3f} | "
+                     f"{100 * c['cost_fraction_of_reference']:+.1f}% |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m tmps.effect_costs", description=__doc__.splitlines()[0])
+    ap.add_argument("--l0", type=float, default=0.005)
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--warmup", type=int, default=100)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--arch", choices=["cpu", "cuda", "vulkan"], default="cpu")
+    ap.add_argument("--variant", choices=[v.name for v in VARIANTS], default=None,
+                    help="measure one variant in this process and print it as JSON")
+    ap.add_argument("--out", type=Path, default=None, help="also write effect_costs.json and .md there")
+    args = ap.parse_args(argv)
+    for name, value, low in (("--l0", args.l0, 0.0), ("--steps", args.steps, 0), ("--rounds", args.rounds, 0)):
+        if not value > low:
+            ap.error(f"{name} {value}: must be > {low}")
+    if args.warmup < 1:
+        ap.error(f"--warmup {args.warmup}: must be >= 1")
+    if args.variant is not None:
+        variant = next(v for v in VARIANTS if v.name == args.variant)
+        print(json.dumps(measure(variant, args.l0, args.steps, args.warmup, args.arch)))
+        return 0
+    result = measure_all(args.l0, args.steps, args.warmup, args.rounds, args.arch)
+    print(table(result))
+    if args.out is not None:
+        from tmps.files import atomic_path
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        with atomic_path(args.out / "effect_costs.json") as tmp:
+            tmp.write_text(json.dumps(result, indent=2) + "\n")
+        with atomic_path(args.out / "effect_costs.md") as tmp:
+            tmp.write_text(table(result) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

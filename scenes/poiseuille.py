@@ -12,6 +12,7 @@ from tmps.errors import require
 from tmps.geometry import Box, dummy_layers_for, lattice_particles
 from tmps.probes import ChannelProfile
 from tmps.scene import Physics, Scene, SceneParams
+from tmps.solver import SKIN_OVER_L0
 
 
 @dataclass(frozen=True)
@@ -31,10 +32,15 @@ class Params(SceneParams):
     def __post_init__(self):
         super().__post_init__()
         require(self.gap >= 4 * self.l0, "gap", self.gap, f"must be >= 4 l0 = {4 * self.l0} m")
+        layers = self.gap / self.l0
+        require(abs(layers - round(layers)) < 1e-6, "l0", self.l0,
+                f"the gap ({self.gap} m) must be a whole number of l0: the walls sit on the lattice")
         require(self.g_x != 0, "g_x", self.g_x, "the channel flow needs a driving body force g_x != 0")
-        require(self.nu > 0 and self.viscosity, "nu", self.nu, "the channel flow needs viscosity (nu > 0)")
-        require(self.columns >= 2 * (2 * self.re_over_l0 + 1), "columns", self.columns,
-                f"a period must be at least {2 * (2 * self.re_over_l0 + 1):.3g} l0 long (5 neighbour cells)")
+        require(self.nu > 0, "nu", self.nu, "the channel flow needs a viscosity nu > 0 m^2/s")
+        require(self.viscosity, "viscosity", self.viscosity, "the channel flow needs the viscous term (true)")
+        min_columns = 2.5 * (self.re_over_l0 + SKIN_OVER_L0)  # five neighbour cells of (r_e + skin) / 2
+        require(self.columns >= min_columns, "columns", self.columns,
+                f"a period must be at least {min_columns:.3g} l0 long (five neighbour cells of (r_e + skin) / 2)")
 
 
 def build(p: Params) -> Scene:

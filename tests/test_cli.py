@@ -34,7 +34,7 @@ def write(tmp_path, name, text):
     return path
 
 
-BAD_INPUTS = [
+BAD_INPUTS = [(SCENES / "hydrostatic.py", args, message) for args, message in [
     (["--set", "nosuch=1"], "unknown parameter"),
     (["--set", "l0=abc"], "expected a finite number"),
     (["--set", "l0"], "expected name=value"),
@@ -46,12 +46,18 @@ BAD_INPUTS = [
     (["--set", "viscosity=maybe"], "expected true or false"),
     (["--set", "c=10", "--set", "mach=0.1"], "set one of them"),
     (["--set", "depth=0.5"], "wall_height"),
-]
+    (["--set", "g_x=1e6"], "g_x = 1000000.0"),
+]] + [(SCENES / "poiseuille.py", args, message) for args, message in [
+    (["--set", "l0=0.0003"], "whole number of l0"),
+    (["--set", "viscosity=false"], "viscosity = False"),
+    (["--set", "g_x=0"], "g_x = 0.0"),
+    (["--set", "columns=4"], "columns = 4"),
+]]
 
 
-@pytest.mark.parametrize("args, message", BAD_INPUTS, ids=[b[1] for b in BAD_INPUTS])
-def test_bad_parameter_is_refused_before_anything_runs(args, message, tmp_path):
-    proc = run_cli(SCENES / "hydrostatic.py", *args, "--out", tmp_path / "out")
+@pytest.mark.parametrize("scene, args, message", BAD_INPUTS, ids=[f"{b[0].stem}: {b[2]}" for b in BAD_INPUTS])
+def test_bad_parameter_is_refused_before_anything_runs(scene, args, message, tmp_path):
+    proc = run_cli(scene, *args, "--out", tmp_path / "out")
     assert proc.returncode == 2
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -103,3 +109,4 @@ def test_ctrl_c_leaves_a_playable_video_and_an_interrupted_summary(tmp_path):
     reader.close()
     assert frames == summary["video_frames"] > 0
     assert not partial.exists()
+

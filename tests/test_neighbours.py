@@ -139,6 +139,33 @@ def test_periodic_grid_wraps_positions_and_finds_neighbours_across_the_seam():
     assert_moments(got, near, np.ones(n, bool))
 
 
+def test_periodic_search_between_bins_sees_particles_just_past_the_seam():
+    """Between bins a particle may have moved up to the skin past either end of the period (the
+    solver re-bins only when some particle moved further): the search must still find its pairs."""
+    rng = np.random.default_rng(4)
+    re, period, skin = 0.021, 0.1, 0.002
+    domain = Box(0.0, 0.0, period, 0.05)
+    x = rng.uniform([0, 0], [period, 0.05], size=(500, 2))
+    n = len(x)
+    state = ParticleState(n)
+    grid = NeighbourGrid(domain, re, n, skin=skin, periodic_x=True)
+    load(state, x)
+    grid.bin(state)
+    full = state.particles.to_numpy()
+    xs = full["x"][:n].astype(np.float64)
+    near_left, near_right = xs[:, 0] < 0.5 * skin, xs[:, 0] > period - 0.5 * skin
+    xs[near_left, 0] -= 0.9 * skin  # now up to 0.9 skin left of x = 0
+    xs[near_right, 0] += 0.9 * skin  # and right of x = period
+    assert near_left.sum() >= 3 and near_right.sum() >= 3
+    full["x"][:n] = xs.astype(np.float32)
+    state.particles.from_numpy(full)  # moved, not re-binned
+    got = neighbour_moments(state, grid)
+    order = full["id"][:n]
+    moved = np.empty_like(xs)
+    moved[order] = full["x"][:n].astype(np.float64)
+    assert_moments(got, brute_force(moved, re, period), np.ones(n, bool))
+
+
 def test_periodic_domain_narrower_than_the_window_is_refused():
     with pytest.raises(InputError, match="periodic domain must be at least"):
         NeighbourGrid(Box(0.0, 0.0, 0.04, 0.05), 0.021, 10, periodic_x=True)

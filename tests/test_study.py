@@ -2,10 +2,12 @@
 it runs, writes its table, plot and record, and errors fall as l0 falls.
 
 Where the answer is analytical (still tank: rho g (H - z); channel: the series solution) the error
-itself must fall with l0. The dam-break front is compared with an experiment that the converged
-scheme leads by about 11% (README, dam break), so its error against the experiment
-need not fall; there the front itself must converge: it changes less from 10 to 5 mm than from 20
-to 10 mm.
+itself must fall over the quick levels, 20, 10 and 5 mm (the channel: 1, 0.5, 0.25 mm). For the
+channel it goes on falling at first order (README); the still tank's stops below 5 mm, where the
+layers next to the bed alternate by up to 24% of rho g H (README), which the quick levels do not
+reach. The dam-break front is compared with an experiment that the converged scheme leads by
+about 11% (README, dam break), so its error against the experiment need not fall; there the front
+must change less from 10 to 5 mm than from 20 to 10 mm.
 """
 import json
 import os
@@ -46,14 +48,14 @@ def test_writes_table_plot_and_record(study):
 
 
 @pytest.mark.parametrize("problem", ["still_tank", "channel"])
-def test_analytical_errors_fall_as_l0_falls(study, problem):
+def test_analytical_errors_fall_over_the_quick_levels(study, problem):
     _, record = study
     errors = [r["error"] for r in levels(record, problem)]
     assert len(errors) == 3 and all(np.diff(errors) < 0), errors
     assert record["orders"][problem] > 0.5
 
 
-def test_dam_break_front_converges(study):
+def test_dam_break_front_changes_less_at_each_quick_level(study):
     _, record = study
     z = [np.array(r["front_Z"]) for r in levels(record, "dam_break")]
     assert np.abs(z[2] - z[1]).max() < np.abs(z[1] - z[0]).max()

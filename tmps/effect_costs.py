@@ -14,6 +14,7 @@ and the medians are compared.
 import argparse
 from dataclasses import dataclass, replace
 import json
+import math
 import os
 from pathlib import Path
 import statistics
@@ -94,6 +95,8 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
             if done.returncode != 0:
                 raise RuntimeError(f"effect cost variant {v.name!r} failed:\n{done.stderr[-2000:]}")
             row = json.loads(done.stdout.strip().splitlines()[-1])
+            if not row["status"].startswith("finished") or row["steps"] < steps:
+                raise RuntimeError(f"effect cost variant {v.name!r} did not step through: {row}")
             times[v.name].append(row["s_per_step"])
             fluid[v.name] = row["fluid"]
             log(f"  effect costs round {r + 1}/{rounds}: {v.name:18s} {1e3 * row['s_per_step']:.3f} ms per step")
@@ -139,10 +142,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="also write effect_costs.json and .md there")
     args = ap.parse_args(argv)
     for name, value, low in (("--l0", args.l0, 0.0), ("--steps", args.steps, 0), ("--rounds", args.rounds, 0)):
-        if not value > low:
-            ap.error(f"{name} {value}: must be > {low}")
+        if not (math.isfinite(value) and value > low):
+            ap.error(f"{name} {value}: must be a finite number > {low}")
     if args.warmup < 1:
         ap.error(f"--warmup {args.warmup}: must be >= 1")
+    from tmps.errors import InputError
+    from tmps.scene import load_scene
+
+    try:  # the flume must accept this l0 before any process starts
+        load_scene(SCENES_DIR / "plunging.py", (f"l0={args.l0}",))
+    except InputError as exc:
+        ap.error(f"--l0 {args.l0}: the flume refuses it: {exc}")
     if args.variant is not None:
         variant = next(v for v in VARIANTS if v.name == args.variant)
         print(json.dumps(measure(variant, args.l0, args.steps, args.warmup, args.arch)))

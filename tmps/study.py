@@ -42,7 +42,7 @@ class Problem:
     quick_levels: tuple
     error_measure: str
     knobs: bool = True  # sweep dt, c, precision and effects at the base spacing
-    also: tuple = ()  # (probe figure, its name): a second measure the table shows beside the error
+    also: tuple = ()  # (probe figure, its name, format): a second measure the table shows beside the error
 
     def dt_for(self, l0: float, c: float = None) -> float:
         """Δt at a fixed acoustic Courant number, and within 0.1 l0^2 / nu (the viscous limit)."""
@@ -56,17 +56,17 @@ PROBLEMS = {
         ("depth=0.1", "width=0.1", "wall_height=0.15", "t_end=0.5"), 0.005, 1e-4, 15.0, 0.0,
         (0.01, 0.005, 0.0025, 0.00125), (0.02, 0.01, 0.005),
         "RMS over layers of one l0 (middle half of the tank, t from 0.25 to 0.5 s) of (P - rho g (H - z)) / (rho g H)",
-        also=("bed_pressure_rel_error", "bed force / (rho g H) - 1")),
+        also=("bed_pressure_rel_error", "bed force / (rho g H) - 1", "+.4f")),
     "dam_break": Problem(
         "dam_break", "Dam-break surge front", "dam_break.py", ("t_end=0.27",), 0.005, 1e-4, 15.0, 1.301e-6,
         (0.01, 0.005, 0.0025, 0.00125), (0.02, 0.01, 0.005),
         "RMS over the reference points with 0 < T <= 3 of (Z - Z_exp) / Z_exp, Koshizuka & Oka (1996)",
-        also=("front_max_abs_rel_error", "largest relative error")),
+        also=("front_max_abs_rel_error", "largest relative error", ".4f")),
     "channel": Problem(
         "channel", "Poiseuille start-up flow (eq. 4)", "poiseuille.py", (), 5e-4, 1e-4, 0.5, 1e-4,
         (1e-3, 5e-4, 2.5e-4, 1.25e-4), (1e-3, 5e-4, 2.5e-4),
         "RMS over layers and 50 samples in 0 < t <= 0.5 s of (u - u_series) / u_centre, u_centre = g_x H^2 / (8 nu)",
-        also=("channel_final_error", "error at t = 0.5 s")),
+        also=("channel_final_error", "error at t = 0.5 s", ".4f")),
     "flume": Problem(
         "flume", "Drop flume, fixed weir", "plunging.py",
         ("h_out=none", "h_weir=0.0364", "h_init=0.108", "steady_window=2.0", "t_end=20"),
@@ -237,12 +237,22 @@ def convergence_order(l0s, errors):
     return slope, steps
 
 
-def cheapest(rows):
-    """The rows no other row beats on both error and wall time (the cheapest setting for each error level)."""
+def cost_of_a_digit(walls, errors):
+    """k in wall time ~ error^-k (least squares along the l0 levels), or None."""
+    pairs = [(w, e) for w, e in zip(walls, errors) if e is not None and e > 0 and w > 0]
+    if len(pairs) < 2:
+        return None
+    slope = float(np.polyfit(np.log([p[1] for p in pairs]), np.log([p[0] for p in pairs]), 1)[0])
+    return -slope if slope < 0 else None
+
+
+def cheapest(rows, margin=0.01):
+    """The rows no faster row matches in error (the cheapest setting for each error level); an error
+    counts as lower only if it is lower by ``margin`` (relative), so round-off does not earn a star."""
     ok = [r for r in rows if r["error"] is not None]
     front = []
     for r in sorted(ok, key=lambda r: (r["wall_s"], r["error"])):
-        if not front or r["error"] < front[-1]["error"]:
+        if not front or r["error"] < (1.0 - margin) * front[-1]["error"]:
             front.append(r)
     return front
 
@@ -268,8 +278,9 @@ def rows_of(points: list) -> dict:
         if p.problem == "flume":
             row["flume"] = {k: {"value": q["values"][flume_index], "error": q["errors"][flume_index]}
                             for k, q in flume.items()}
-            valid = [q["errors"][flume_index] for q in flume.values() if q["errors"][flume_index] is not None]
-            row["error"] = max(valid) if valid else None
+            errors = [q["errors"][flume_index] for q in flume.values()]
+            # a level that is its own reference for a quantity has no comparable error
+            row["error"] = max(errors) if all(e is not None for e in errors) else None
             flume_index += 1
         by_problem.setdefault(p.problem, []).append(row)
     return by_problem, flume
@@ -316,7 +327,7 @@ def markdown(by_problem: dict, flume: dict, costs: dict, machine: str, command: 
         for r in rows:
             star = " ★" if id(r) in front else ""
             status = "finished" if r["status"].startswith("finished") else r["status"]
-            also_value = f" {fmt(r['also'], '+.4f')} |" if pr.also else ""
+            also_value = f" {fmt(r['also'], pr.also[2])} |" if pr.also else ""
             lines.append(f"| {r['knob']} | {r['label']} | {fmt(r['error'], '.4f')}{star} |{also_value} {r['wall_s']:.1f} | "
                          f"{r['process_s']:.1f} | {fmt(r['particle_steps_per_s'], '.3g')} | "
                          f"{fmt(r['ns_per_particle_step'], '.0f')} | {fmt(r['peak_memory_MiB'], '.0f')} | "
@@ -337,6 +348,12 @@ def markdown(by_problem: dict, flume: dict, costs: dict, machine: str, command: 
             lines += ["", f"Convergence order in l0 (least-squares slope of log error against log l0): "
                           f"**{fmt(slope, '.2f')}**; between successive levels: "
                           f"{', '.join(f'{s:.2f}' for s in steps) or '—'}."]
+            k = cost_of_a_digit([r["wall_s"] for r in levels], [r["error"] for r in levels])
+            if slope is not None and slope > 0.3 and k is not None:
+                lines += ["", f"Cost of a digit along l0: wall time grows as error^-{k:.2f}, so ten times less "
+                              f"error costs {10**k:.0f} times the wall time."]
+            else:
+                lines += ["", "Along l0 the error does not fall steadily here, so there is no digit to buy with l0."]
             if name == "dam_break":
                 changes = front_changes(levels)
                 lines += ["", "Change of the front between successive levels (RMS over the same reference times of "

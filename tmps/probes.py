@@ -193,10 +193,14 @@ class EnergyBudget:
             return {}
         mechanical = np.array([k + p for _, k, p, _ in self.rows])
         total = np.array([k + p + e for _, k, p, e in self.rows])
+
+        def ratio(value, start):  # None where the scene starts without water (nothing to compare with)
+            return float(value / start) if start != 0 else None
+
         return {"energy_initial_J_per_m": float(mechanical[0]),
-                "energy_max_over_initial": float(mechanical.max() / mechanical[0]),
-                "energy_final_over_initial": float(mechanical[-1] / mechanical[0]),
-                "energy_with_elastic_max_over_initial": float(total.max() / total[0]),
+                "energy_max_over_initial": ratio(mechanical.max(), mechanical[0]),
+                "energy_final_over_initial": ratio(mechanical[-1], mechanical[0]),
+                "energy_with_elastic_max_over_initial": ratio(total.max(), total[0]),
                 "ledger_balanced_at_every_sample": self.ledger_ok}
 
 

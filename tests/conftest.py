@@ -18,8 +18,13 @@ def taichi_cpu():
     yield
 
 
+def run_module(module, *args, timeout=600, **kwargs):
+    """Run ``python -m MODULE ARGS`` from the repository in a fresh process; returns the CompletedProcess."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.run([sys.executable, "-m", module, *map(str, args)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, env=env, **kwargs)
+
+
 def run_cli(*args, timeout=600, **kwargs):
     """Run ``python -m tmps ARGS`` in a fresh process; returns the CompletedProcess."""
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, "-m", "tmps", *map(str, args)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout, env=env, **kwargs)
+    return run_module("tmps", *args, timeout=timeout, **kwargs)

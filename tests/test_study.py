@@ -10,21 +10,17 @@ about 11% (README, dam break), so its error against the experiment need not fall
 must change less from 10 to 5 mm than from 20 to 10 mm.
 """
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import run_module
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    done = subprocess.run([sys.executable, "-m", "tmps.study", "--quick", "--out", str(out)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=900, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    done = run_module("tmps.study", "--quick", "--out", out, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     return out, json.loads((out / "study.json").read_text())
 
@@ -73,8 +69,7 @@ def test_flume_balances_its_discharge_and_costs_are_measured(study):
 
 def test_unknown_problem_is_refused_before_anything_runs(tmp_path):
     out = tmp_path / "study"
-    done = subprocess.run([sys.executable, "-m", "tmps.study", "--problems", "tank", "--out", str(out)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    done = run_module("tmps.study", "--problems", "tank", "--out", out, timeout=120)
     assert done.returncode == 2
     assert "--problems" in done.stderr and "still_tank" in done.stderr
     assert not out.exists()

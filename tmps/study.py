@@ -133,12 +133,18 @@ def error_of(problem: str, summary: dict):
     if problem == "still_tank":
         return probes.get("profile_rms_rel_error")
     if problem == "dam_break":
-        T, ref, sim = (np.array(probes.get(k, [])) for k in ("front_reference_T", "front_reference_Z", "front_simulated_Z"))
-        keep = (T > 0) & (T <= 3.0)
-        return float(np.sqrt(np.mean(((sim[keep] - ref[keep]) / ref[keep]) ** 2))) if keep.any() else None
+        sim, ref = compared_front(probes)
+        return float(np.sqrt(np.mean(((sim - ref) / ref) ** 2))) if len(ref) else None
     if problem == "channel":
         return probes.get("channel_rms_error")
     return None  # the flume's errors need all its levels: flume_errors
+
+
+def compared_front(probes: dict):
+    """The dam-break front, simulated and measured, at the experiment's points with 0 < T <= 3."""
+    T, ref, sim = (np.array(probes.get(k, [])) for k in ("front_reference_T", "front_reference_Z", "front_simulated_Z"))
+    keep = (T > 0) & (T <= 3.0)
+    return sim[keep], ref[keep]
 
 
 def flume_value(summary: dict, key: str):
@@ -275,6 +281,7 @@ def rows_of(points: list) -> dict:
         row["also"] = s["probes"].get(also[0]) if also and s["status"].startswith("finished") else None
         if p.problem == "dam_break":
             row["front_Z"] = s["probes"].get("front_simulated_Z")
+            row["front_compared"] = [values.tolist() for values in compared_front(s["probes"])]  # Z, Z_exp
         if p.problem == "flume":
             row["flume"] = {k: {"value": q["values"][flume_index], "error": q["errors"][flume_index]}
                             for k, q in flume.items()}
@@ -288,21 +295,12 @@ def rows_of(points: list) -> dict:
 
 def front_changes(levels) -> list:
     """RMS relative change of the dam-break front between successive l0 levels (self-convergence)."""
-    ref = np.array(dam_break_reference_z())
     out = []
     for a, b in zip(levels, levels[1:]):
-        za, zb = np.array(a["front_Z"][1:len(ref) + 1]), np.array(b["front_Z"][1:len(ref) + 1])
-        n = min(len(za), len(zb), len(ref))
+        (za, ref), (zb, _) = (np.array(level["front_compared"]) for level in (a, b))
+        n = min(len(za), len(zb))
         out.append(float(np.sqrt(np.mean(((za[:n] - zb[:n]) / ref[:n]) ** 2))))
     return out
-
-
-def dam_break_reference_z():
-    """Z of the Koshizuka & Oka reference points with 0 < T <= 3 (the dam-break error's points)."""
-    from tmps.probes import SurgeFront, load_reference
-
-    ref = load_reference(SurgeFront.reference_file)
-    return ref[(ref[:, 0] > 0) & (ref[:, 0] <= 3.0), 1]
 
 
 def fmt(value, spec=".3g"):

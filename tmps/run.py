@@ -5,15 +5,13 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from tmps import runtime
-from tmps.render import Renderer, VideoWriter
-from tmps import checkpoint
-from tmps.files import atomic_path
+from tmps import checkpoint, runtime
 from tmps.diagnostics import DIAGNOSTIC_STEPS, Diagnostics
+from tmps.files import atomic_path
+from tmps.render import Renderer, VideoWriter
 from tmps.simulation import Simulation, StepInterval, TimeInterval
 from tmps.solver import Solver
 from tmps.timestep import TimeStepGuard
-
 
 
 def write_json(path: Path, data: dict) -> None:

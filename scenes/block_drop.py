@@ -6,7 +6,7 @@ guard by default.
 from dataclasses import dataclass
 
 from tmps.errors import require
-from tmps.geometry import Box, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, lattice_particles
 from tmps.scene import Physics, Scene, SceneParams
 
 
@@ -33,7 +33,8 @@ class Params(SceneParams):
 
 
 def build(p: Params) -> Scene:
-    t = (1 + dummy_layers_for(p.re_over_l0)) * p.l0
+    physics = Physics.from_params(p, u_max=(2 * p.g * (p.drop_height + p.block_height)) ** 0.5)
+    t = physics.wall_thickness
     W = p.tank_width
     solids = [Box(-t, -t, W + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(W, -t, W + t, p.wall_height)]
     bounds = Box(-t, -t, W + t, p.wall_height)
@@ -44,7 +45,7 @@ def build(p: Params) -> Scene:
         fluid.append(Box(0.0, 0.0, W, p.pool_depth))
     particles = lattice_particles(p.l0, p.re_over_l0, bounds, fluid, solids)
     return Scene(name="block_drop", params=p,
-                 physics=Physics.from_params(p, u_max=(2 * p.g * (p.drop_height + p.block_height)) ** 0.5),
+                 physics=physics,
                  effects=p.effects(), particles=particles, view=bounds,
                  domain=Box(bounds.x0 - 2 * p.l0, bounds.y0 - 2 * p.l0, bounds.x1 + 2 * p.l0, bounds.y1 + 0.5),
                  solids=tuple(solids))

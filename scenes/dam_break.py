@@ -5,10 +5,9 @@ The surge front is compared with the experiment (tmps/data/dam_break_front_koshi
 from dataclasses import dataclass
 
 from tmps.errors import require
-from tmps.geometry import Box, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, lattice_particles
 from tmps.probes import SurgeFront
 from tmps.scene import Physics, Scene, SceneParams
-from tmps.weights import lattice_constants
 
 
 @dataclass(frozen=True)
@@ -32,7 +31,8 @@ class Params(SceneParams):
 
 
 def build(p: Params) -> Scene:
-    t = (1 + dummy_layers_for(p.re_over_l0)) * p.l0
+    physics = Physics.from_params(p, u_max=(2 * p.g * p.column_height) ** 0.5)
+    t = physics.wall_thickness
     L = p.tank_length
     solids = [Box(-t, -t, L + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(L, -t, L + t, p.wall_height)]
     if p.lid:
@@ -44,12 +44,12 @@ def build(p: Params) -> Scene:
     return Scene(
         name="dam_break",
         params=p,
-        physics=Physics.from_params(p, u_max=(2 * p.g * p.column_height) ** 0.5),
+        physics=physics,
         effects=p.effects(),
         particles=particles,
         domain=Box(bounds.x0 - 2 * p.l0, bounds.y0 - 2 * p.l0, bounds.x1 + 2 * p.l0, bounds.y1 + 2 * p.column_height),  # room for spray
         view=bounds,
         solids=tuple(solids),
         probes=(SurgeFront(column_width=p.column_width, g=p.g, l0=p.l0,
-                           n0=lattice_constants(p.l0, p.re_over_l0 * p.l0)["n0"]),),
+                           n0=physics.n0),),
     )

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tmps.errors import require
-from tmps.geometry import Box, ParticleSet, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
 from tmps.probes import PressureProfile
 from tmps.scene import Physics, Scene, SceneParams
@@ -33,7 +33,8 @@ class Params(SceneParams):
 
 
 def build(p: Params) -> Scene:
-    t = (1 + dummy_layers_for(p.re_over_l0)) * p.l0  # wall thickness: wall layer and dummies
+    physics = Physics.from_params(p, u_max=(2 * p.g * p.depth) ** 0.5)
+    t = physics.wall_thickness
     solids = [Box(-t, -t, p.width + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(p.width, -t, p.width + t, p.wall_height)]
     bounds = Box(-t, -t, p.width + t, p.wall_height)
     particles = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
@@ -43,13 +44,13 @@ def build(p: Params) -> Scene:
     return Scene(
         name="hydrostatic",
         params=p,
-        physics=Physics.from_params(p, u_max=(2 * p.g * p.depth) ** 0.5),
+        physics=physics,
         effects=p.effects(),
         particles=particles,
         domain=domain,
         view=bounds,
         solids=tuple(solids),
-        probes=(PressureProfile(depth=p.depth, width=p.width, rho=p.rho, g=p.g, l0=p.l0, re=p.re_over_l0 * p.l0,
+        probes=(PressureProfile(depth=p.depth, width=p.width, physics=physics,
                                 average_from=0.5 * p.t_end),),
     )
 

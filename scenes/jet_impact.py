@@ -5,9 +5,9 @@ the far wall and hits it; asks for collisions and the time-step guard by default
 """
 from dataclasses import dataclass
 
-from tmps.effects import Effect, Inflow
+from tmps.effects import Inflow
 from tmps.errors import require
-from tmps.geometry import Box, ParticleSet, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
 from tmps.scene import Physics, Scene, SceneParams
 
@@ -35,9 +35,10 @@ class Params(SceneParams):
 
 def build(p: Params) -> Scene:
     l0 = p.l0
-    t = (1 + dummy_layers_for(p.re_over_l0)) * l0
     nozzle = 0.1  # nozzle length [m]
     inflow = Inflow(x_end=0.0, bed=p.jet_height, depth=p.jet_depth, velocity=p.v_jet, l0=l0)
+    physics = Physics.from_params(p, u_max=p.v_jet, q_in=inflow.discharge)
+    t = physics.wall_thickness
     x0, x1 = inflow.x_start - nozzle, p.wall_distance
     solids = [
         Box(x0 - t, -t, x1 + t, 0.0),  # tank floor
@@ -53,7 +54,7 @@ def build(p: Params) -> Scene:
     kinds[base.kinds == Kind.FLUID] = Kind.INFLOW  # the nozzle's water is the inflow zone
     particles = ParticleSet(base.positions, base.velocities, kinds)
     volume = p.v_jet * p.jet_depth * p.t_end + (x1 - x0) * 0.05
-    return Scene(name="jet_impact", params=p, physics=Physics.from_params(p, u_max=p.v_jet),
-                 effects=p.effects(Effect.INFLOW), particles=particles, view=bounds,
+    return Scene(name="jet_impact", params=p, physics=physics,
+                 effects=p.effects(inflow), particles=particles, view=bounds,
                  domain=Box(bounds.x0 - 2 * l0, bounds.y0 - 2 * l0, bounds.x1 + 2 * l0, bounds.y1 + 0.3),
-                 inflow=inflow, capacity=len(particles) + int(volume / l0**2) + 1000, solids=tuple(solids))
+                 capacity=len(particles) + int(volume / l0**2) + 1000, solids=tuple(solids))

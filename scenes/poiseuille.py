@@ -7,9 +7,9 @@ its steady parabola in half a second: the viscous time H^2 / nu is 1 s.
 """
 from dataclasses import dataclass
 
-from tmps.effects import Effect
+from tmps.effects import Periodic
 from tmps.errors import require
-from tmps.geometry import Box, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, lattice_particles
 from tmps.probes import ChannelProfile
 from tmps.scene import Physics, Scene, SceneParams
 from tmps.solver import SKIN_OVER_L0
@@ -44,7 +44,8 @@ class Params(SceneParams):
 
 
 def build(p: Params) -> Scene:
-    t = (1 + dummy_layers_for(p.re_over_l0)) * p.l0
+    physics = Physics.from_params(p, u_max=p.g_x * p.gap**2 / (8 * p.nu))
+    t = physics.wall_thickness
     length = p.columns * p.l0
     solids = [Box(0.0, -t, length, 0.0), Box(0.0, p.gap, length, p.gap + t)]
     # the lattice spans exactly the period (a node column past it would read as open space)
@@ -53,8 +54,8 @@ def build(p: Params) -> Scene:
     return Scene(
         name="poiseuille",
         params=p,
-        physics=Physics.from_params(p, u_max=p.g_x * p.gap**2 / (8 * p.nu)),
-        effects=p.effects(Effect.PERIODIC),
+        physics=physics,
+        effects=p.effects(Periodic()),
         particles=particles,
         domain=Box(0.0, -t - 2 * p.l0, length, p.gap + t + 2 * p.l0),
         view=Box(0.0, -t, length, p.gap + t),

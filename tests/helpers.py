@@ -1,13 +1,13 @@
 """Small scene builders for tests that drive the solver directly."""
-from tmps.effects import Effect
+from tmps.effects import Gravity
 from tmps.geometry import Box, lattice_particles
 from tmps.scene import Physics, Scene, SceneParams
 
 
-def lattice_block_scene(l0=0.01, size=0.2, effects=(Effect.GRAVITY,), **param_changes) -> Scene:
+def lattice_block_scene(l0=0.01, size=0.2, effects=(Gravity(),), **param_changes) -> Scene:
     """A square block of fluid on the perfect lattice, no walls."""
     p = SceneParams(l0=l0, **param_changes)
     block = Box(0.0, 0.0, size, size)
     particles = lattice_particles(l0, p.re_over_l0, block, [block], [])
-    return Scene(name="block", params=p, physics=Physics.from_params(p, u_max=1.0), effects=frozenset(effects),
+    return Scene(name="block", params=p, physics=Physics.from_params(p, u_max=1.0), effects=tuple(effects),
                  particles=particles, domain=block.grown(4 * l0), view=block)

@@ -13,8 +13,9 @@ def load(path):
         return {k: npz[k] for k in npz.files}
 
 
-@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", [])],
-                         ids=["dam_break_f64", "plunging_f32"])
+@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []), (
+    "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"])],
+                         ids=["dam_break_f64", "plunging_f32", "compressed_tank_guard_collision_f32"])
 def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     common = [SCENES / scene, "--set", "l0=0.01", "--no-video", "--checkpoint-every", "0.02", *extra]
     straight = run_cli(*common, "--t-end", "0.04", "--out", tmp_path / "straight")
@@ -24,13 +25,14 @@ def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
                       "--out", tmp_path / "resumed")
     assert resumed.returncode == 0, resumed.stderr
     a, b = load(tmp_path / "straight" / "checkpoint.npz"), load(tmp_path / "resumed" / "checkpoint.npz")
-    assert a["scalars"][1] == b["scalars"][1] == 400  # steps
+    steps = a["scalars"][1]
+    assert steps == b["scalars"][1] and (steps == 400 if "time_step_guard=adapt" not in extra else steps > 200)
     np.testing.assert_array_equal(a["particle_id"], b["particle_id"])
     np.testing.assert_array_equal(a["particle_x"], b["particle_x"])  # bit for bit
     np.testing.assert_array_equal(a["particle_v"], b["particle_v"])
     np.testing.assert_array_equal(a["scalars"], b["scalars"])
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
-    assert summary["resumed_from"].endswith("checkpoint.npz") and summary["steps"] == 400
+    assert summary["resumed_from"].endswith("checkpoint.npz") and summary["steps"] == steps
 
 
 def test_damaged_or_mismatched_checkpoints_are_refused(tmp_path):

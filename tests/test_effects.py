@@ -1,9 +1,9 @@
-"""Effects a scene does not name are neither compiled nor launched."""
+"""Effects a scene does not name are neither built, compiled nor launched."""
 import subprocess
 import sys
 import textwrap
 
-from tmps.effects import Effect
+from tmps.effects import Gravity, Periodic, Viscosity
 from tmps.solver import Solver
 
 from conftest import ROOT, SCENES
@@ -31,19 +31,33 @@ def launched_kernels(*assignments):
     return [line.split("]")[-1].strip() for line in proc.stdout.splitlines() if line.startswith("[") and "%" in line]
 
 
+def neighbour_passes(names, kernel):
+    """The kernel's parallel loops: on the CPU only the neighbour sums run in parallel."""
+    return [name for name in names if name.startswith(kernel) and "range_for" in name]
+
+
 def test_scene_without_viscosity_launches_no_viscosity_work():
     without = launched_kernels("viscosity=false")
     with_viscosity = launched_kernels("viscosity=true")
-    assert any("viscosity" in name for name in with_viscosity)  # the probe can see it
-    assert not any("viscosity" in name for name in without)
-    assert any("density_and_pressure" in name for name in without)
+    assert len(neighbour_passes(with_viscosity, "_predict")) == 1  # the Laplacian (4): the probe can see it
+    assert neighbour_passes(without, "_predict") == []
+    assert neighbour_passes(without, "_density_and_pressure") and neighbour_passes(without, "_correct")
 
 
-def test_bins_once_per_step_without_viscosity_and_flags_follow_the_scene():
-    plain = Solver(lattice_block_scene(effects=(Effect.GRAVITY,)))
-    viscous = Solver(lattice_block_scene(effects=(Effect.GRAVITY, Effect.VISCOSITY)))
+def test_effects_not_named_compile_no_kernel():
+    plain = launched_kernels("viscosity=false")
+    colliding = launched_kernels("viscosity=false", "collision=true", "time_step_guard=adapt")
+    assert not any("collide" in name for name in plain)
+    assert any("collide" in name for name in colliding)
+    assert not any("_start" in name for name in plain) and any("_start" in name for name in colliding)
+
+
+def test_flags_follow_the_scene():
+    plain = Solver(lattice_block_scene(effects=(Gravity(),)))
+    viscous = Solver(lattice_block_scene(effects=(Gravity(), Viscosity())))
     assert not plain.viscosity and viscous.viscosity
     assert plain.gravity and viscous.gravity
+    assert plain.runtimes == [] and plain.guard is None  # nothing built for effects not named
 
 
 def test_without_gravity_a_lattice_at_rest_stays_at_rest():
@@ -68,9 +82,9 @@ def test_body_force_along_x_carries_a_periodic_block_across_the_seam_unchanged()
     block = Box(0.0, 0.0, 0.2, 0.1)
     particles = lattice_particles(p.l0, p.re_over_l0, Box(0.0, 0.0, 0.195, 0.1), [block], [])
     scene = Scene(name="periodic block", params=p, physics=Physics.from_params(p, u_max=1.0),
-                  effects=p.effects(Effect.PERIODIC), particles=particles, domain=Box(0.0, -0.05, 0.2, 0.15),
+                  effects=p.effects(Periodic()), particles=particles, domain=Box(0.0, -0.05, 0.2, 0.15),
                   view=block)
-    assert scene.effects == {Effect.GRAVITY, Effect.PERIODIC}
+    assert scene.effect_names == ["gravity", "periodic"]
     solver = Solver(scene)
     assert solver.grid.periodic and not Solver(lattice_block_scene()).grid.periodic
     n_start = solver.state.snapshot()

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tmps.effects import Effect
+from tmps.effects import Inflow
 from tmps.kinds import Kind
 from tmps.scene import load_scene
 from tmps.solver import Solver
@@ -17,7 +17,7 @@ def flume_run():
     """Three simulated seconds of the plunging flume, with the ledger checked at every step."""
     scene = load_scene(SCENES / "plunging.py", COARSE)
     solver = Solver(scene)
-    inflow = scene.inflow
+    inflow = scene.effect(Inflow)
     record = {"unbalanced_steps": [], "inflow_volume": [], "max_speed": 0.0, "nonfinite": 0}
     for step in range(30000):
         solver.step()
@@ -26,7 +26,7 @@ def flume_run():
             if not ledger["balanced"]:
                 record["unbalanced_steps"].append((step, ledger))
         if step % 500 == 0:
-            spawned = solver.inflow_columns * inflow.rows
+            spawned = solver.runtime("inflow").columns * inflow.rows
             record["inflow_volume"].append((solver.time, spawned * scene.physics.l0**2))
             snap = solver.state.snapshot()
             water = snap["kind"] == Kind.FLUID
@@ -37,7 +37,7 @@ def flume_run():
 
 def test_inflow_discharge_is_exact_over_time(flume_run):
     scene, _, record = flume_run
-    inflow, l0 = scene.inflow, scene.physics.l0
+    inflow, l0 = scene.effect(Inflow), scene.physics.l0
     assert inflow.discharge == pytest.approx(scene.params.h_in * scene.params.v_in)
     column = inflow.rows * l0**2  # one column of new particles
     for t, volume in record["inflow_volume"]:
@@ -77,7 +77,7 @@ def test_short_plunging_run_is_stable_and_passes_water_over_the_weir(flume_run):
 
 def test_flume_names_inflow_outflow_and_viscosity():
     scene = load_scene(SCENES / "undular.py", COARSE)
-    assert {Effect.INFLOW, Effect.OUTFLOW, Effect.VISCOSITY, Effect.GRAVITY} <= scene.effects
+    assert {"inflow", "outflow", "viscosity", "gravity"} <= set(scene.effect_names)
     assert scene.params.h_out == pytest.approx(0.1387)
     assert scene.capacity > len(scene.particles)
 

@@ -1,5 +1,6 @@
-"""Neighbour search by counting sort equals brute force, with particles on cell edges and outside,
-and across the seam of a periodic domain."""
+"""Neighbour search by counting sort and neighbour lists equals brute force, with particles on cell
+edges and outside, across the seam of a periodic domain, after moves within half the skin, and
+with lists that must grow."""
 import numpy as np
 import pytest
 import taichi as ti
@@ -37,12 +38,12 @@ def neighbour_moments(state, grid):
         return ti.Vector([1.0, k, k * k, k * k * k], ti.f64)
 
     @ti.kernel
-    def gather_neighbours():
+    def gather_neighbours(lists: ti.template()):
         for i in range(state.n_live[None]):
-            moments[state.particles[i].id] = grid.neighbour_sum(state.particles, i, id_moments,
+            moments[state.particles[i].id] = grid.neighbour_sum(lists, state.particles, i, id_moments,
                                                                 ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64))
 
-    gather_neighbours()
+    gather_neighbours(grid.lists)
     return moments.to_numpy()
 
 
@@ -70,7 +71,7 @@ def test_binning_matches_brute_force_with_edge_and_outside_particles():
     state = ParticleState(n)
     grid = NeighbourGrid(domain, re, n)
     load(state, x)
-    grid.bin(state)
+    grid.build_lists(state)
     assert grid.cell == (cell, cell)
     got = neighbour_moments(state, grid)
 
@@ -125,7 +126,7 @@ def test_periodic_grid_wraps_positions_and_finds_neighbours_across_the_seam():
     grid = NeighbourGrid(domain, re, n, periodic_x=True)
     assert grid.nx == 9 and abs(grid.cell[0] * grid.nx - period) < 1e-12  # the cells tile the period
     load(state, x)
-    grid.bin(state)
+    grid.build_lists(state)
     assert state.n_live[None] == n and grid.n_left[None] == 0
     snap = state.snapshot()
     wrapped = np.empty_like(x)
@@ -140,30 +141,58 @@ def test_periodic_grid_wraps_positions_and_finds_neighbours_across_the_seam():
 
 
 def test_periodic_search_between_bins_sees_particles_just_past_the_seam():
-    """Between bins a particle may have moved up to the skin past either end of the period (the
-    solver re-bins only when some particle moved further): the search must still find its pairs."""
+    """Between builds a particle may have moved up to half the skin past either end of the period
+    (the solver rebuilds the lists only when some particle moved further): the lists must still hold
+    its pairs."""
     rng = np.random.default_rng(4)
-    re, period, skin = 0.021, 0.1, 0.002
+    re, period, skin = 0.021, 0.1, 0.004
     domain = Box(0.0, 0.0, period, 0.05)
     x = rng.uniform([0, 0], [period, 0.05], size=(500, 2))
     n = len(x)
     state = ParticleState(n)
     grid = NeighbourGrid(domain, re, n, skin=skin, periodic_x=True)
     load(state, x)
-    grid.bin(state)
+    grid.build_lists(state)
     full = state.particles.to_numpy()
     xs = full["x"][:n].astype(np.float64)
-    near_left, near_right = xs[:, 0] < 0.5 * skin, xs[:, 0] > period - 0.5 * skin
-    xs[near_left, 0] -= 0.9 * skin  # now up to 0.9 skin left of x = 0
-    xs[near_right, 0] += 0.9 * skin  # and right of x = period
+    near_left, near_right = xs[:, 0] < 0.25 * skin, xs[:, 0] > period - 0.25 * skin
+    xs[near_left, 0] -= 0.35 * skin  # now past x = 0
+    xs[near_right, 0] += 0.35 * skin  # and past x = period
+    xs += rng.uniform(-0.1 * skin, 0.1 * skin, size=xs.shape)  # and everyone a little (|move| < skin / 2)
     assert near_left.sum() >= 3 and near_right.sum() >= 3
     full["x"][:n] = xs.astype(np.float32)
     state.particles.from_numpy(full)  # moved, not re-binned
+    assert grid.largest_move(state) < 0.5 * skin
     got = neighbour_moments(state, grid)
     order = full["id"][:n]
     moved = np.empty_like(xs)
     moved[order] = full["x"][:n].astype(np.float64)
     assert_moments(got, brute_force(moved, re, period), np.ones(n, bool))
+
+
+def test_lists_that_would_overflow_grow_and_miss_nothing():
+    """A dense cluster holds far more neighbours than the lists' starting width: the build finds the
+    longest list, grows the lists and builds them again, so no neighbour is cut off."""
+    rng = np.random.default_rng(5)
+    re, skin = 0.021, 0.005
+    domain = Box(0.0, 0.0, 0.2, 0.2)
+    spread = rng.uniform([0, 0], [0.2, 0.2], size=(400, 2))
+    cluster = 0.1 + rng.uniform(0, 0.01, size=(120, 2))
+    x = np.concatenate([spread, cluster])
+    n = len(x)
+    state = ParticleState(n)
+    grid = NeighbourGrid(domain, re, n, skin=skin, list_width=8)
+    load(state, x)
+    grid.build_lists(state)
+    assert grid.growths >= 1 and grid.lists.width >= grid.longest[None] >= 120
+    counts = grid.lists.count.to_numpy()[:n]
+    snap = state.snapshot()
+    within_list_radius = brute_force(snap["x"].astype(np.float64), re + skin)
+    np.testing.assert_array_equal(counts, within_list_radius.sum(axis=1))  # every list complete
+    got = neighbour_moments(state, grid)
+    placed = np.empty_like(x)
+    placed[snap["id"]] = snap["x"]
+    assert_moments(got, brute_force(placed.astype(np.float64), re), np.ones(n, bool))
 
 
 def test_periodic_domain_narrower_than_the_window_is_refused():

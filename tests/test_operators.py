@@ -10,7 +10,7 @@ and acts as a repulsion (which keeps particles apart), so (3) is checked on the 
 import numpy as np
 import pytest
 
-from tmps.effects import Effect
+from tmps.effects import Viscosity
 from tmps.solver import Solver
 
 from helpers import lattice_block_scene
@@ -39,8 +39,9 @@ def test_pressure_gradient_of_a_linear_field(jitter=0.0, tol=1e-3):
     grad = np.array([3000.0, -9810.0])  # Pa/m
     p = 3000.0 + x @ grad  # positive everywhere in the block
     load_fields(solver, x, p=p)
-    solver.grid.bin(solver.state)
-    solver._correct(0.0)  # dt = 0: computes acc = <grad P> / rho0 by eq. (3), moves nothing
+    solver.grid.build_lists(solver.state)
+    solver.dt_field[None] = 0.0
+    solver._correct(solver.grid.lists)  # dt = 0: computes acc = <grad P> / rho0 by eq. (3), moves nothing
     snap = solver.state.snapshot()
     got = solver.acc.to_numpy()[: len(snap["id"])] * scene.physics.rho
     inner = interior(snap["x"], size, 3 * l0)
@@ -52,7 +53,7 @@ def test_pressure_gradient_of_a_linear_field(jitter=0.0, tol=1e-3):
 @pytest.mark.parametrize("jitter", [0.0, 0.05])
 def test_laplacian_of_a_quadratic_field(jitter):
     size, l0 = 0.2, 0.01
-    scene = lattice_block_scene(l0=l0, size=size, effects=(Effect.VISCOSITY,), nu=1.0)
+    scene = lattice_block_scene(l0=l0, size=size, effects=(Viscosity(),), nu=1.0)
     solver = Solver(scene)
     rng = np.random.default_rng(4)
     x = scene.particles.positions + jitter * l0 * rng.uniform(-1, 1, scene.particles.positions.shape)
@@ -62,8 +63,9 @@ def test_laplacian_of_a_quadratic_field(jitter):
     v = np.stack([a * xc[:, 0] ** 2 + b * xc[:, 1] ** 2, c * xc[:, 0] * xc[:, 1] + d * xc[:, 0] ** 2], axis=1)
     exact = np.array([2 * a + 2 * b, 2 * d])
     load_fields(solver, x, v=v)
-    solver.grid.bin(solver.state)
-    solver._viscosity()  # acc = nu <lap u>, eq. (4), with nu = 1
+    solver.grid.build_lists(solver.state)
+    solver.dt_field[None] = 0.0
+    solver._predict(solver.grid.lists)  # dt = 0: acc = nu <lap u>, eq. (4), with nu = 1; moves nothing
     snap = solver.state.snapshot()
     got = solver.acc.to_numpy()[: len(snap["id"])]
     inner = interior(snap["x"], size, 3 * l0)

@@ -1,6 +1,8 @@
 """Checkpoints: the full state of a run in one ``.npz`` file, written atomically.
 
-A checkpoint holds the solver's state (``Solver.export_state``), the scene's name and parameters,
+A checkpoint holds the solver's state (``Solver.export_state``: particles in slot order, the
+neighbour lists and the positions they were built at, counters, the effects' state), the scene's
+name and parameters,
 the precision, and the pickled state of the run's callbacks (probe accumulators, schedules,
 diagnostics), so that a resumed run continues exactly where the first one stopped.
 """
@@ -16,9 +18,9 @@ import numpy as np
 from tmps.errors import InputError
 from tmps.files import atomic_path
 
-FORMAT = "tmps-checkpoint-1"
-REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "cell_start", "particle_x",
-            "particle_v", "particle_p", "particle_n", "particle_kind", "particle_id")
+FORMAT = "tmps-checkpoint-2"
+REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "particle_x", "particle_v", "particle_p",
+            "particle_n", "particle_kind", "particle_id")
 
 
 def save(path: Path, scene, precision: str, solver_state: dict, callbacks) -> None:

@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 
-from tmps.effects import Effect
+from tmps.effects import Inflow, Outflow
 from tmps.scene import SCENES_DIR
 
 
@@ -60,7 +60,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
 
     scene = load_scene(SCENES_DIR / "plunging.py", (f"l0={l0}",) + variant.sets)
     if variant.no_inflow:  # the inflow zone's particles stay where they are, as a wall would
-        scene = replace(scene, effects=scene.effects - {Effect.INFLOW, Effect.OUTFLOW}, inflow=None, outflow=None)
+        scene = replace(scene, effects=tuple(e for e in scene.effects if not isinstance(e, (Inflow, Outflow))))
     if not variant.probes:
         scene = replace(scene, probes=())
     runtime.init(arch)

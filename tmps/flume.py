@@ -13,9 +13,9 @@ import typing
 
 import numpy as np
 
-from tmps.effects import Effect, Inflow, Outflow
+from tmps.effects import Inflow, Outflow
 from tmps.errors import require
-from tmps.geometry import Box, ParticleSet, dummy_layers_for, lattice_particles
+from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.hydraulics import FlumeMonitor
 from tmps.kinds import Kind
 from tmps.scene import Physics, Scene, SceneParams
@@ -100,14 +100,14 @@ class FlumeParams(SceneParams):
         return max(self.l0, self.h_out - 1.5 * self.critical_depth())
 
 
-def weir_plate(p: FlumeParams, crest: float) -> ParticleSet:
+def weir_plate(p: FlumeParams, wall_thickness: float, crest: float) -> ParticleSet:
     """The weir plate's particles, rows aligned to the crest (so the crest is not tied to the
     lattice). The plate fills its slot in the bed down to the bed's dummy layers, so plate and bed
     meet without a gap: WALL on its top and on its two faces down to the bed's wall layer, DUMMY
     elsewhere."""
     l0 = p.l0
     cols = int(round(p.plate_thickness / l0))
-    bottom = -(1 + dummy_layers_for(p.re_over_l0)) * l0
+    bottom = -wall_thickness
     rows = int(math.floor((crest - bottom) / l0 - 0.5 + 1e-9)) + 1
     xs = p.weir_x + (np.arange(cols) + 0.5) * l0
     ys = crest - (np.arange(rows) + 0.5) * l0
@@ -132,8 +132,9 @@ class FlumeGeometry:
 
 def build_flume(p: FlumeParams, name: str) -> Scene:
     l0 = p.l0
-    t = (1 + dummy_layers_for(p.re_over_l0)) * l0  # wall and dummies
     inflow = Inflow(x_end=-p.upstream_length, bed=p.h_step, depth=p.h_in, velocity=p.v_in, l0=l0)
+    physics = Physics.from_params(p, u_max=math.sqrt(p.v_in**2 + 2 * p.g * (p.h_step + p.h_in)), q_in=inflow.discharge)
+    t = physics.wall_thickness
     x_outlet = p.weir_x + p.plate_thickness
     x0 = inflow.x_start - t
     solids = (
@@ -154,22 +155,20 @@ def build_flume(p: FlumeParams, name: str) -> Scene:
     upstream = (base.kinds == Kind.FLUID) & (base.positions[:, 0] < 0.0)
     velocities[upstream] = (p.v_in, 0.0)
     kinds[upstream & (base.positions[:, 0] < inflow.x_end)] = Kind.INFLOW
-    plate = weir_plate(p, crest)
+    plate = weir_plate(p, t, crest)
     keep = ~((kinds == Kind.FLUID) & (base.positions[:, 0] > p.weir_x - 0.5 * l0))  # no water in the plate
     particles = ParticleSet(np.concatenate([base.positions[keep], plate.positions]),
                             np.concatenate([velocities[keep], plate.velocities]),
                             np.concatenate([kinds[keep], plate.kinds]))
-    effects = p.effects(Effect.INFLOW, Effect.OUTFLOW)
+    effects = p.effects(inflow, Outflow(x_out=x_outlet))
     pool = (p.weir_x * (max(h_init, p.h_out or 0.0, crest + 2 * p.critical_depth()) + 0.05)) / l0**2
     capacity = int(len(particles) + pool + 20 * inflow.rows) + 1000
-    physics = Physics.from_params(p, u_max=math.sqrt(p.v_in**2 + 2 * p.g * (p.h_step + p.h_in)))
     geometry = FlumeGeometry(bed_x0=x0, x_outlet=x_outlet, solids=solids)
     weir_box = Box(p.weir_x, -t, x_outlet, crest)
     monitor = FlumeMonitor(p, physics, inflow, geometry, crest, plate_ids=range(len(base.kinds[keep]), len(particles)),
-                           plate_builder=functools.partial(weir_plate, p), weir_box=weir_box)
+                           plate_builder=functools.partial(weir_plate, p, t), weir_box=weir_box)
     return Scene(name=name, params=p, physics=physics, effects=effects, particles=particles,
                  domain=Box(x0 - 2 * l0, -t - 2 * l0, x_outlet + 2 * l0, p.wall_height + 0.1),
-                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor,), inflow=inflow,
-                 outflow=Outflow(x_out=x_outlet), capacity=capacity,
+                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor,), capacity=capacity,
                  solids=solids + (weir_box,))
 

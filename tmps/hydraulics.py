@@ -7,7 +7,7 @@ time-averaged surface profile, velocity field and discharges, and the regime ver
   ``control_gain`` times the depth error (measured, averaged over the interval) until the error
   stays within ``control_tolerance`` for two intervals, or ``control_max_time``; then it freezes.
 - ``settling``: until the outflow over the weir, averaged over ``steady_window``, is within
-  ``steady_tolerance`` of q_in.
+  ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in).
 - ``averaging``: profile, velocity field, discharges and tailwater depth are averaged over
   ``average_time``; then the run ends.
 """
@@ -21,7 +21,6 @@ from tmps.files import atomic_path
 from tmps.kinds import Kind
 from tmps.probes import write_csv
 from tmps.simulation import StopSimulation
-from tmps.weights import lattice_constants
 
 BIN = 0.01  # profile bins and velocity cells [m]
 BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this (as in probes.SurgeFront)
@@ -34,7 +33,8 @@ class FlumeMonitor:
         self.p, self.physics, self.inflow, self.geometry = p, physics, inflow, geometry
         self.weir_box = weir_box  # the plate's Box among the run's solids
         self.l0 = p.l0
-        self.n0 = lattice_constants(p.l0, physics.re)["n0"]
+        self.n0 = physics.n0
+        self.q_in = physics.q_in  # delivered by the inlet
         self.crest, self.plate_ids, self.plate_builder = crest, plate_ids, plate_builder
         self.controlled = p.h_out is not None
         self.phase = "spin-up" if self.controlled else "settling"
@@ -155,7 +155,7 @@ class FlumeMonitor:
         if not self.outflow_log or t - self.t_frozen < window:
             return False
         q = self.q_out_over(t - window, t)
-        return abs(q / self.p.q_in - 1.0) <= self.p.steady_tolerance
+        return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance
 
     def q_out_over(self, t0, t1) -> float:
         times = np.array([a for a, _ in self.outflow_log])
@@ -202,7 +202,7 @@ class FlumeMonitor:
                   ["t_s", "phase", "station_depth_m", "q_inlet_m2s", "q_below_step_m2s", "q_station_m2s", "crest_m"],
                   [(f"{r[0]:.3f}", r[1], f"{r[2]:.5f}", f"{r[3]:.5f}", f"{r[4]:.5f}", f"{r[5]:.5f}", f"{r[6]:.5f}")
                    for r in self.series])
-        out = {"phase_reached": self.phase, "q_in_m2s": p.q_in, "crest_m": self.crest,
+        out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.crest,
                "controller": "target depth" if self.controlled else "fixed weir",
                "h_out_target_m": p.h_out, "controller_settled": self.settled, "t_crest_frozen_s": self.t_frozen,
                "t_steady_s": self.t_steady, "fluid_displaced_by_weir_moves": self.displaced}
@@ -224,7 +224,7 @@ class FlumeMonitor:
         regime = classify(p, x, eta, xc, yc, u)
         out.update({
             "averaged": True, "average_window_s": t_avg, "average_samples": self.samples,
-            "q_out_m2s": q_out, "q_out_over_q_in": q_out / p.q_in,
+            "q_out_m2s": q_out, "q_out_over_q_in": q_out / self.q_in,
             "q_sections_m2s": {name: total / self.samples for name, total in self.section_sums.items()},
             "section_x_m": self.sections,
             "h_out_m": self.station_sum / self.samples, "station_x_m": p.station_x,

@@ -1,4 +1,5 @@
-"""Neighbour search: a uniform grid of cells, built by counting sort.
+"""Neighbour search: a uniform grid of cells built by counting sort, and per-particle neighbour
+lists with a skin that the step's neighbour passes reuse until the skin is used up.
 
 ``bin`` counts particles per cell, takes a prefix sum, scatters particle indices into cell order,
 sorts each cell's indices (so the order, and every sum over neighbours, is deterministic) and
@@ -6,9 +7,12 @@ reorders the particle records by cell for memory locality. There is no cap on pa
 A particle outside the grid (or with a non-finite position) goes to a last, never-visited bucket:
 it is deactivated and counted in ``n_left``. VACANT slots (removed particles) go there uncounted.
 
-The search window reaches r_e + ``skin`` from a particle's cell. The binning stays exact while no
-particle has moved more than ``skin`` since the last ``bin`` (any pair closer than r_e is then still
-inside the window), so a caller may skip re-binning after small moves; see ``Solver.step``.
+``build_lists`` then lists, for every particle that takes part in a sum (all but DUMMY), every
+particle within r_e + ``skin`` in cell order, and records the positions it saw (``x_ref``). While
+no particle has moved more than skin / 2 since, every pair closer than r_e is in the lists
+(``neighbour_sum`` masks the pairs farther than r_e), so the step re-bins only when the largest
+move passes skin / 2 (see ``Solver.step``). A list longer than the lists' width is never cut:
+``build_lists`` finds the longest, grows the lists to hold it and builds them again.
 
 With ``periodic_x`` the domain's x-extent is one period: ``bin`` wraps positions into it, the cells
 tile it exactly (their width is the period over a whole number of columns), the search window wraps
@@ -20,14 +24,44 @@ import taichi as ti
 
 from tmps.errors import require
 from tmps.geometry import Box
+from tmps.kinds import Kind
 from tmps.runtime import serialize_light_loops
+
+FLUID, DUMMY, INFLOW = int(Kind.FLUID), int(Kind.DUMMY), int(Kind.INFLOW)
+GROWTH = 1.25  # a list that overflows grows to this times the longest list found
+
+
+@ti.data_oriented
+class NeighbourLists:
+    """``index[i, k]`` for k < ``count[i]``: the slots of particle i's neighbours. The lists live in
+    a Taichi tree of their own, so that growing them replaces that tree and nothing else."""
+
+    def __init__(self, capacity: int, width: int):
+        self.capacity, self.width = int(capacity), int(width)
+        builder = ti.FieldsBuilder()
+        self.index = ti.field(ti.i32)
+        self.count = ti.field(ti.i32)
+        builder.dense(ti.ij, (self.capacity, self.width)).place(self.index)
+        builder.dense(ti.i, self.capacity).place(self.count)
+        self.tree = builder.finalize()
+
+    def destroy(self) -> None:
+        self.tree.destroy()
+
+
+def lattice_neighbours(radius_over_l0: float) -> int:
+    """Nodes of a perfect square lattice closer than ``radius_over_l0`` spacings to a node."""
+    reach = int(math.ceil(radius_over_l0))
+    return sum(1 for i in range(-reach, reach + 1) for j in range(-reach, reach + 1)
+               if (i or j) and math.hypot(i, j) < radius_over_l0)
 
 
 @ti.data_oriented
 class NeighbourGrid:
     def __init__(self, domain: Box, re: float, capacity: int, skin: float = 0.0, cells_per_radius: int = 2,
-                 periodic_x: bool = False):
+                 periodic_x: bool = False, list_width: int = 0):
         self.skin = float(skin)
+        self.radius2 = (float(re) + self.skin) ** 2  # listed: closer than r_e + skin
         # Cells of (r_e + skin) / k, searched k cells either way: a (2k + 1)^2-cell window spans
         # (2 + 1/k) (r_e + skin) across, so k = 2 visits 31% fewer candidates than k = 1.
         self.reach = int(cells_per_radius)
@@ -58,6 +92,18 @@ class NeighbourGrid:
         self.order = ti.field(ti.i32, shape=capacity)
         self.n_left = ti.field(ti.i32, shape=())  # particles that left the grid, ever
         self.n_nonfinite = ti.field(ti.i32, shape=())  # of those, with a NaN or infinite position
+        self.x_ref = ti.Vector.field(2, float, shape=capacity)  # positions when the lists were built
+        self.longest = ti.field(ti.i32, shape=())  # the longest list found by the last build
+        self.moved = ti.field(float, shape=())  # the largest move since the build
+        self.capacity = int(capacity)
+        self.lists = NeighbourLists(capacity, list_width or self.default_width(re, skin))
+        self.builds = 0  # list builds so far
+        self.growths = 0  # times the lists grew
+
+    @staticmethod
+    def default_width(re: float, skin: float) -> int:
+        """Room for half as many again as a perfect lattice puts within r_e + skin (l0 = r_e / 2.1)."""
+        return int(math.ceil(1.5 * lattice_neighbours(2.1 * (1.0 + skin / re)))) + 2
 
     @staticmethod
     def cell_size(re: float, skin: float = 0.0, cells_per_radius: int = 2) -> float:
@@ -152,40 +198,94 @@ class NeighbourGrid:
         self._bin(state.particles, state.scratch, state.n_live)
 
     @ti.func
-    def _sum_over(self, particles: ti.template(), i, xi, first, last, term: ti.template(), acc, init):
-        """Add ``term`` over the slots [first, last) (one row's run of cells) to ``acc``."""
+    def _collect(self, particles: ti.template(), lists: ti.template(), i, xi, first, last, count):
+        """List the slots in [first, last) (one row's run of cells) closer than r_e + skin to i."""
         for j in range(first, last):
             rij = self.nearest_image(particles[j].x - xi)
-            r2 = rij.dot(rij)
-            inside = (r2 > 0.0) & (r2 < self.re2)
-            # branch-free: in a disordered flow "inside" is unpredictable, a select is cheaper
-            inv_r = ti.rsqrt(ti.max(r2, self.r2_floor))
-            acc += ti.select(inside, term(i, j, rij, r2 * inv_r, inv_r), init * 0)
-        return acc
+            # branch-free: every candidate is written at the cursor, which moves on only for a neighbour
+            lists.index[i, ti.min(count, lists.width - 1)] = j
+            count += ti.select((j != i) & (rij.dot(rij) < self.radius2), 1, 0)
+        return count
+
+    @ti.kernel
+    def _build(self, particles: ti.template(), n_live: ti.template(), lists: ti.template()) -> ti.i32:
+        self.longest[None] = 0
+        for i in range(n_live[None]):
+            xi = particles[i].x
+            self.x_ref[i] = xi
+            count = 0
+            if particles[i].kind != DUMMY:
+                ij = self.cell_coords(xi)
+                lo, hi = ij.x - self.reach, ij.x + self.reach
+                for dy in ti.static(range(-self.reach, self.reach + 1)):
+                    row = ij.y + dy
+                    if 0 <= row < self.ny:
+                        base = row * self.nx
+                        count = self._collect(particles, lists, i, xi, self.start[base + ti.max(lo, 0)],
+                                              self.start[base + ti.min(hi, self.nx - 1) + 1], count)
+                        if ti.static(self.periodic):  # the part of the window past the seam wraps round
+                            if lo < 0:
+                                count = self._collect(particles, lists, i, xi, self.start[base + lo + self.nx],
+                                                      self.start[base + self.nx], count)
+                            elif hi >= self.nx:
+                                count = self._collect(particles, lists, i, xi, self.start[base],
+                                                      self.start[base + hi - self.nx + 1], count)
+            lists.count[i] = ti.min(count, lists.width)
+            ti.atomic_max(self.longest[None], count)
+        return self.longest[None]
+
+    def build_lists(self, state) -> None:
+        """Bin ``state`` (see ``bin``), then list every particle's neighbours within r_e + skin,
+        growing the lists until the longest fits."""
+        self.bin(state)
+        longest = self._build(state.particles, state.n_live, self.lists)
+        while longest > self.lists.width:
+            self.grow(int(math.ceil(GROWTH * longest)))
+            longest = self._build(state.particles, state.n_live, self.lists)
+        self.builds += 1
+
+    def grow(self, width: int) -> None:
+        """Replace the lists by wider ones (kernels that take them recompile once)."""
+        self.lists.destroy()
+        self.lists = NeighbourLists(self.capacity, width)
+        self.growths += 1
+
+    @ti.kernel
+    def _largest_move(self, particles: ti.template(), n_live: ti.template()) -> float:
+        """The largest distance a particle that moves (not WALL or DUMMY) has gone since the build."""
+        self.moved[None] = 0.0
+        for i in range(n_live[None]):
+            k = particles[i].kind
+            if k == FLUID or k == INFLOW:
+                ti.atomic_max(self.moved[None], (particles[i].x - self.x_ref[i]).norm())
+        return self.moved[None]
+
+    def largest_move(self, state) -> float:
+        return self._largest_move(state.particles, state.n_live)
 
     @ti.func
-    def neighbour_sum(self, particles: ti.template(), i, term: ti.template(), init):
-        """Sum ``term(i, j, r_ij, |r_ij|, 1 / |r_ij|)`` over particles j != i with 0 < |r_ij| < r_e.
+    def moved_from_reference(self, particles: ti.template(), i):
+        return (particles[i].x - self.x_ref[i]).norm()
 
-        Cells of a row are contiguous after binning, so each neighbouring row is one slot range. Exactly coincident particles (|r_ij| = 0) are skipped: the weights are singular.
-        ``term`` must be free of side effects: it is evaluated for every candidate in the cells and
-        masked, which in a disordered flow is faster than an unpredictable branch.
+    @ti.func
+    def neighbour_sum(self, lists: ti.template(), particles: ti.template(), i, term: ti.template(), init):
+        """Sum ``term(i, j, r_ij, |r_ij|, 1 / |r_ij|)`` over the listed particles j with 0 < |r_ij| < r_e.
+
+        The lists are in cell order (rows of cells, then slots), so the order of every sum is
+        deterministic. Exactly coincident particles (|r_ij| = 0) are skipped: the weights are
+        singular. ``term`` must be free of side effects: it is evaluated for every listed particle
+        and masked, which in a disordered flow is faster than an unpredictable branch.
         """
         acc = init
         xi = particles[i].x
-        ij = self.cell_coords(xi)
-        lo, hi = ij.x - self.reach, ij.x + self.reach
-        for dy in ti.static(range(-self.reach, self.reach + 1)):
-            row = ij.y + dy
-            if 0 <= row < self.ny:
-                base = row * self.nx
-                acc = self._sum_over(particles, i, xi, self.start[base + ti.max(lo, 0)],
-                                     self.start[base + ti.min(hi, self.nx - 1) + 1], term, acc, init)
-                if ti.static(self.periodic):  # the part of the window past the seam wraps round
-                    if lo < 0:
-                        acc = self._sum_over(particles, i, xi, self.start[base + lo + self.nx],
-                                             self.start[base + self.nx], term, acc, init)
-                    elif hi >= self.nx:
-                        acc = self._sum_over(particles, i, xi, self.start[base],
-                                             self.start[base + hi - self.nx + 1], term, acc, init)
+        for k in range(lists.count[i]):
+            acc = self._add_pair(particles, i, xi, lists.index[i, k], term, acc, init)
         return acc
+
+    @ti.func
+    def _add_pair(self, particles: ti.template(), i, xi, j, term: ti.template(), acc, init):
+        rij = self.nearest_image(particles[j].x - xi)
+        r2 = rij.dot(rij)
+        inside = (r2 > 0.0) & (r2 < self.re2)
+        inv_r = ti.rsqrt(ti.max(r2, self.r2_floor))
+        return acc + ti.select(inside, term(i, j, rij, r2 * inv_r, inv_r), init * 0)

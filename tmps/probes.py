@@ -14,7 +14,6 @@ import numpy as np
 
 from tmps.files import atomic_path
 from tmps.kinds import Kind
-from tmps.weights import lattice_constants
 
 
 def write_csv(path: Path, header, rows) -> None:
@@ -42,9 +41,10 @@ class PressureProfile:
     layers of one l0 over the same middle half, with a straight-line fit.
     """
 
-    def __init__(self, depth, width, rho, g, l0, re, average_from, interval=0.005):
-        self.depth, self.width, self.rho, self.g, self.l0, self.re = depth, width, rho, g, l0, re
-        self.n0_grad = lattice_constants(l0, re)["n0_grad"]
+    def __init__(self, depth, width, physics, average_from, interval=0.005):
+        self.depth, self.width = depth, width
+        self.rho, self.g, self.l0, self.re, self.n0_grad = physics.rho, physics.g, physics.l0, physics.re, physics.n0_grad
+        l0 = self.l0
         self.average_from, self.interval = average_from, interval
         self.n_layers = int(round(depth / l0))
         self.layer_sum = np.zeros(self.n_layers)
@@ -97,6 +97,10 @@ class PressureProfile:
         slope, intercept = np.polyfit(zs, ps, 1)
         fit = slope * zs + intercept
         r2 = 1.0 - np.sum((ps - fit) ** 2) / np.sum((ps - ps.mean()) ** 2)
+        # pairs of layers (2 l0, from the bed up): the hydrostatic trend without the alternation of
+        # the first layers next to the wall particles, which round-off decides (tests/test_hydrostatic.py)
+        pairs = 2 * (self.n_layers // 2)
+        pair_error = ((mean[:pairs] - self.exact(z[:pairs])) / exact_bed).reshape(-1, 2).mean(axis=1)
         return {
             "pressure_samples": len(self.bed),
             "bed_pressure_Pa": bed,
@@ -108,6 +112,7 @@ class PressureProfile:
             "profile_slope_exact_Pa_per_m": -self.rho * self.g,
             "profile_r2": float(r2),
             "profile_rms_rel_error": float(np.sqrt(np.mean(((ps - self.exact(zs)) / exact_bed) ** 2))),
+            "profile_rms_rel_error_2l0": float(np.sqrt(np.nanmean(pair_error**2))),
         }
 
 

@@ -11,7 +11,6 @@ from tmps.files import atomic_path
 from tmps.render import Renderer, VideoWriter
 from tmps.simulation import Simulation, StepInterval, TimeInterval
 from tmps.solver import Solver
-from tmps.timestep import TimeStepGuard
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -60,7 +59,7 @@ class Snapshots:
 
 class Assembly:
     """A scene's solver and simulation loop with the callbacks a run has: diagnostics, the time-step
-    guard (with Effect.TIME_STEP_GUARD), the probes and, with ``video``, the frames."""
+    guard's verdict (with a TimeStepGuard effect), the probes and, with ``video``, the frames."""
 
     def __init__(self, scene, out_dir: Path, video: bool = True, restored=None):
         p = scene.params
@@ -71,10 +70,9 @@ class Assembly:
         snapshots = Snapshots(solver.state)
         sim.add("diagnostics", StepInterval(DIAGNOSTIC_STEPS),
                 lambda s: self.diagnostics(s, snapshots.get(s.solver.steps)))
-        self.guard = None
-        if solver.guard:
-            self.guard = restored["guard"] if restored else TimeStepGuard(scene.physics, p.time_step_guard)
-            sim.add("time step guard", StepInterval(1), self.guard)
+        guard = solver.guard  # its verdict is read every step with "stop", with the diagnostics with "adapt"
+        if guard is not None:
+            sim.add("time step guard", StepInterval(DIAGNOSTIC_STEPS if guard.adapt else 1), guard.check)
         for k, probe in enumerate(scene.probes):
             sim.add(f"probe {k}", TimeInterval(probe.interval),
                     lambda s, probe=probe: probe.sample(s, snapshots.get(s.solver.steps)))
@@ -104,11 +102,11 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         scene = replace(scene, probes=restored[1]["probes"])
     out_dir.mkdir(parents=True, exist_ok=True)
     run = Assembly(scene, out_dir, video, restored[1] if restored else None)
-    solver, sim, diagnostics, guard, writer = run.solver, run.sim, run.diagnostics, run.guard, run.writer
+    solver, sim, diagnostics, writer = run.solver, run.sim, run.diagnostics, run.writer
 
     def state_of_callbacks():
         return {"probes": scene.probes, "diagnostics": diagnostics, "schedules": sim.schedules(),
-                "solids": sim.solids, "guard": guard}
+                "solids": sim.solids}
 
     def save_checkpoint(s, name="checkpoint.npz", state=None):
         checkpoint.save(out_dir / name, scene, precision, state or s.solver.export_state(), state_of_callbacks())
@@ -124,6 +122,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         sim.solids = restored[1]["solids"]
 
     counts_start = solver.counts()
+    particle_steps_start = solver.fluid_particle_steps
     try:
         status = sim.run()
     finally:
@@ -148,7 +147,10 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         figures.update(probe.finish(out_dir))
     counts = solver.counts()
     steps = solver.steps
-    particle_steps = steps * max(counts_start["fluid"], 1)
+    particle_steps = solver.fluid_particle_steps - particle_steps_start
+    effect_figures = {}
+    for rt in solver.runtimes:
+        effect_figures.update(rt.figures())
     summary = {
         **scene.describe(),
         "status": status,
@@ -157,19 +159,23 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         "stop_details": sim.stop_details,
         "arch": runtime.arch_name(),
         "precision": runtime.precision(),
-        "lattice": solver.constants,
+        "lattice": {"n0": solver.physics.n0, "n0_grad": solver.physics.n0_grad, "lambda0": solver.physics.lambda0},
         "particles_initial": counts_start,
         "particles_final": counts,
         "ledger": solver.ledger(),
         "steps": steps,
         "simulated_time_s": solver.time,
         "wall_time_s": sim.wall_time,
-        "ns_per_particle_step": 1e9 * sim.wall_time / particle_steps if steps else None,
-        "particle_steps_per_s": particle_steps / sim.wall_time if steps and sim.wall_time > 0 else None,
-        "particle_step_counts": "fluid particles x steps; wall time includes diagnostics, probes and video",
+        "ns_per_particle_step": 1e9 * sim.wall_time / particle_steps if particle_steps else None,
+        "particle_steps_per_s": particle_steps / sim.wall_time if particle_steps and sim.wall_time > 0 else None,
+        "particle_steps": particle_steps,
+        "particle_step_counts": "the live fluid particles of each step, summed over the steps of this run; wall "
+                                "time includes diagnostics, probes and video",
+        "neighbour_lists": {"skin_over_l0": solver.grid.skin / solver.physics.l0, "builds": solver.grid.builds,
+                            "width": solver.grid.lists.width, "growths": solver.grid.growths},
         "peak_memory_MiB": runtime.peak_rss_mib(),
         **diagnostics.figures(),
-        **(guard.figures() if guard else {}),
+        **effect_figures,
         "video_frames": writer.frames if writer is not None else 0,
         "probes": figures,
         "outputs": outputs + ["summary.json"],

@@ -11,9 +11,10 @@ from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import Effect, Inflow, Outflow
+from tmps.effects import Collision, Effect, Gravity, TimeStepGuard, Viscosity
 from tmps.errors import InputError, require
-from tmps.geometry import Box, ParticleSet
+from tmps.geometry import Box, ParticleSet, dummy_layers_for
+from tmps.weights import lattice_constants
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"  # the scene files beside the package
 
@@ -63,73 +64,96 @@ class SceneParams:
         require(self.time_step_guard in ("off", "adapt", "stop"), "time_step_guard", self.time_step_guard,
                 "choose off, adapt or stop")
 
-    def effects(self, *extra) -> frozenset:
-        """The effects these parameters switch on, with the scene's own ``extra`` ones."""
-        named = {Effect.GRAVITY} if self.g > 0 or self.g_x != 0 else set()
+    def effects(self, *extra) -> tuple:
+        """The effects these parameters switch on, then the scene's own ``extra`` ones."""
+        named = [Gravity()] if self.g > 0 or self.g_x != 0 else []
         if self.viscosity and self.nu > 0:
-            named.add(Effect.VISCOSITY)
+            named.append(Viscosity())
         if self.collision:
-            named.add(Effect.COLLISION)
+            named.append(Collision(distance=self.collision_distance, restitution=self.restitution))
         if self.time_step_guard != "off":
-            named.add(Effect.TIME_STEP_GUARD)
-        return frozenset(named | set(extra))
+            named.append(TimeStepGuard(mode=self.time_step_guard))
+        return tuple(named) + tuple(extra)
 
 
 @dataclass(frozen=True)
 class Physics:
-    """Resolved physical and numerical constants of a run."""
+    """The resolved physical and numerical constants of a run, computed once from the scene's
+    parameters and handed to the solver, the effects, the probes and the renderer."""
 
-    l0: float
-    re: float
-    dt: float
-    c: float
-    rho: float
-    nu: float
-    g: float
-    g_x: float = 0.0
+    l0: float  # particle spacing [m]
+    re: float  # influence radius r_e [m]
+    dt: float  # time step (the largest, with a time-step guard) [s]
+    c: float  # sound speed [m/s]
+    rho: float  # rho0 [kg/m^3]
+    nu: float  # kinematic viscosity [m^2/s]
+    g: float  # gravity along -y [m/s^2]
+    g_x: float  # body force along +x [m/s^2]
+    n0: float  # eq. (8): number density of the perfect lattice
+    n0_grad: float  # eq. (7): the same sum with the gradient weight (5)
+    lambda0: float  # the w-weighted mean of r^2 over the lattice, normalising the Laplacian (4)
+    dummy_layers: int  # dummy layers behind a wall layer
+    q_in: typing.Optional[float] = None  # unit-width discharge the inflow delivers [m^2/s]
 
     @classmethod
-    def from_params(cls, p: SceneParams, u_max: float) -> "Physics":
-        """Sound speed from the scene's c, or from eq. (11) c = u_max / Mach with the scene's u_max."""
+    def from_params(cls, p: SceneParams, u_max: float, q_in: float = None) -> "Physics":
+        """Sound speed from the scene's c, or from eq. (11) c = u_max / Mach with the scene's u_max;
+        the lattice constants (7), (8) and lambda0 from a perfect lattice of spacing l0."""
         c = p.c if p.c is not None else u_max / p.mach
         require(c > 0, "c", c, "sound speed must be > 0 m/s")
-        return cls(l0=p.l0, re=p.re_over_l0 * p.l0, dt=p.dt, c=c, rho=p.rho, nu=p.nu, g=p.g, g_x=p.g_x)
+        re = p.re_over_l0 * p.l0
+        return cls(l0=p.l0, re=re, dt=p.dt, c=c, rho=p.rho, nu=p.nu, g=p.g, g_x=p.g_x,
+                   **lattice_constants(p.l0, re), dummy_layers=dummy_layers_for(p.re_over_l0), q_in=q_in)
+
+    @property
+    def wall_thickness(self) -> float:
+        """A wall's layer of WALL particles and its dummy layers [m]."""
+        return (1 + self.dummy_layers) * self.l0
+
+    @property
+    def courant_acoustic(self) -> float:
+        return self.c * self.dt / self.l0
 
 
 @dataclass(frozen=True)
 class Scene:
-    """A validated, frozen description of one run."""
+    """A validated, frozen description of one run. ``effects`` holds the Effect records the scene
+    names (tmps.effects); the solver builds, compiles and runs those and nothing else."""
 
     name: str
     params: SceneParams
     physics: Physics
-    effects: frozenset
+    effects: tuple
     particles: ParticleSet
     domain: Box  # particles leaving it are deactivated and counted
     view: Box  # region drawn in the video
     probes: tuple = ()  # objects with interval, sample(sim, snapshot), finish(out_dir) -> dict
-    inflow: typing.Optional[Inflow] = None  # parameters of Effect.INFLOW
-    outflow: typing.Optional[Outflow] = None  # parameters of Effect.OUTFLOW
     capacity: typing.Optional[int] = None  # particle slots; default: the initial count
     solids: tuple = ()  # Boxes of solid (walls, step, weir): no fluid belongs inside
 
     def __post_init__(self):
         unknown = [e for e in self.effects if not isinstance(e, Effect)]
-        require(not unknown, "effects", unknown, f"known effects: {[str(e) for e in Effect]}")
+        require(not unknown, "effects", unknown, "each effect must be an Effect record from tmps.effects")
+        names = [e.name for e in self.effects]
+        require(len(set(names)) == len(names), "effects", names, "each effect may be named once")
         require(len(self.particles) > 0, "particles", 0, "a scene needs at least one particle")
-        require((Effect.INFLOW in self.effects) == (self.inflow is not None), "inflow", self.inflow,
-                "Effect.INFLOW and Scene.inflow go together")
-        require((Effect.OUTFLOW in self.effects) == (self.outflow is not None), "outflow", self.outflow,
-                "Effect.OUTFLOW and Scene.outflow go together")
         require(self.capacity is None or self.capacity >= len(self.particles), "capacity", self.capacity,
                 f"must hold the {len(self.particles)} initial particles")
 
-    def has(self, effect: Effect) -> bool:
-        return effect in self.effects
+    def effect(self, kind: type):
+        """The scene's effect record of this class, or None."""
+        return next((e for e in self.effects if isinstance(e, kind)), None)
+
+    def has(self, kind: type) -> bool:
+        return self.effect(kind) is not None
+
+    @property
+    def effect_names(self) -> list:
+        return sorted(e.name for e in self.effects)
 
     def describe(self) -> dict:
         return {"scene": self.name, "params": asdict(self.params), "physics": asdict(self.physics),
-                "effects": sorted(str(e) for e in self.effects)}
+                "effects": self.effect_names}
 
 
 def _field_type(params_cls, name):

@@ -2,6 +2,12 @@
 
 Schedules follow simulated time (``TimeInterval``) or step counts (``StepInterval``). A callback
 may raise ``StopSimulation`` to end the run early with a reason.
+
+Between two steps at which some callback may be due the loop runs the solver without looking at
+the time: each schedule says how many steps must pass before it can be due (``steps_until``),
+knowing that no step is longer than the scene's dt. The callbacks run at exactly the steps they
+would if they were asked after every step, and a time step held on the device (a time-step guard)
+is read only there.
 """
 import math
 import signal
@@ -27,6 +33,9 @@ class StepInterval:
     def due(self, sim) -> bool:
         return sim.solver.steps % self.steps == 0
 
+    def steps_until(self, sim) -> int:
+        return self.steps - sim.solver.steps % self.steps
+
 
 class TimeInterval:
     """Due at the first step on or after each multiple of ``interval`` in simulated time (t = 0 included)."""
@@ -43,6 +52,18 @@ class TimeInterval:
             return True
         return False
 
+    def steps_until(self, sim) -> int:
+        return steps_until_time(sim, self.next)
+
+
+STEP_SLACK = 1e-3  # in steps: round-off in the accumulated time never moves an event by this much
+MOST_STEPS_UNCHECKED = 1000  # so that Ctrl-C is answered within this many steps
+
+
+def steps_until_time(sim, t: float) -> int:
+    """The fewest steps after which ``time + dt / 2 >= t`` can hold, as no step is longer than dt_max."""
+    dt_max = sim.solver.dt_max
+    return max(1, math.ceil((t - sim.solver.time) / dt_max - 0.5 - STEP_SLACK))
 
 class Callback:
     def __init__(self, name, schedule, func):
@@ -75,6 +96,11 @@ class Simulation:
             if cb.schedule.due(self):
                 cb.func(self)
 
+    def steps_to_next_check(self) -> int:
+        """Steps the solver may take before a callback can be due or the run can end."""
+        waits = [cb.schedule.steps_until(self) if hasattr(cb.schedule, "steps_until") else 1 for cb in self.callbacks]
+        return min([MOST_STEPS_UNCHECKED, steps_until_time(self, self.t_end), *waits])
+
     @property
     def total_steps(self) -> int:
         """Steps to t_end at the current time step (exact unless the time step adapts)."""
@@ -105,7 +131,8 @@ class Simulation:
             if not resumed:
                 self._run_callbacks()
             while not self.done() and not interrupted:
-                self.solver.step()
+                for _ in range(self.steps_to_next_check()):
+                    self.solver.step()
                 self._run_callbacks()
             self.status = "interrupted" if interrupted else "finished"
         except StopSimulation as stop:

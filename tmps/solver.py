@@ -1,34 +1,44 @@
 """The E-MPS solver (Oochi, Koshizuka & Sakai 2010), equations as numbered in the source paper.
 
-One step:
+One step, as ``step`` reads:
   1. u* = u^n + dt (nu <lap u> + g),  r* = r^n + dt u*          eq. (2) explicit part, (4)
-  2. bin at r*; number density n* (10); pressure P (9)
+  2. at r*: number density n* (10); pressure P (9)
   3. <grad P> (3)
   4. u^{n+1} = u* - dt / rho0 <grad P>,  r^{n+1} = r* + dt (u^{n+1} - u*)
 
-Inflow and outflow act between stages 1 and 2: inflow particles move at their prescribed velocity
-and turn FLUID past the inlet, fluid past the outlet is removed, and new inflow columns are
-appended, all before the binning at r*. With Effect.PERIODIC the domain's x-extent is one period
-(the neighbour grid wraps positions and pairs, see neighbours.py). Effects the scene does not name
-are neither compiled (``ti.static`` switches) nor launched. The body force is (g_x, -g).
+Every neighbour sum runs over the neighbour lists (neighbours.py), which are rebuilt only when a
+particle has moved more than half their skin since the last build, when particles were added, or
+when a structure was rebuilt. The prediction and correction kernels return the largest such move,
+so the host decides without another launch.
+
+The effects a scene names (tmps/effects) plug in at named points: per-particle functions inside
+the prediction kernel (inflow, outflow) and the correction kernel (time-step guard), host code after
+the prediction (new inflow), kernels at r* (collision), and a serial tail at the end of the
+correction (the guard's next dt). Effects the scene does not name are neither built, compiled nor
+launched. The time step lives in a field (``dt_field``) that every kernel reads, so a guard can set
+it on the device. The body force is (g_x, -g).
 
 Particle ledger (water = FLUID and INFLOW particles): created = present + removed + left_domain,
-exactly, at every step.
+exactly, at every step. A removed particle's slot is VACANT and parked far away (``vacate``) until
+the next build drops it, so the lists need no rebuild when water leaves.
 """
-import math
+from types import SimpleNamespace
 
 import numpy as np
 import taichi as ti
 
-from tmps.effects import Effect
+from tmps.effects import Gravity, Viscosity
 from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
 from tmps.runtime import serialize_light_loops
 from tmps.state import ParticleState
-from tmps.weights import lattice_constants, w, w_grad
+from tmps.timers import StageTimes
+from tmps.weights import w, w_grad
 
 DIM = 2
-SKIN_OVER_L0 = 0.02  # neighbour-cell margin (see neighbours.py), in units of l0
+SKIN_OVER_L0 = 0.5  # neighbour-list skin, in units of l0: lists hold while moves stay below half of it
+PARKED_Y = 1.0e5  # where a removed particle waits for the next build [m]: beyond every r_e + skin
+FLUID_STEP_DRAIN = 100  # steps between host reads of the device's fluid particle-step count
 
 FLUID, WALL, DUMMY, INFLOW, VACANT = (int(k) for k in (Kind.FLUID, Kind.WALL, Kind.DUMMY, Kind.INFLOW,
                                                        Kind.VACANT))
@@ -43,61 +53,99 @@ class Solver:
     def __init__(self, scene, capacity: int = None):
         ph = scene.physics
         self.physics = ph
-        self.effects = frozenset(scene.effects)
-        self.viscosity = Effect.VISCOSITY in self.effects
-        self.gravity = Effect.GRAVITY in self.effects
-        self.constants = lattice_constants(ph.l0, ph.re, DIM)
-        self.n0 = self.constants["n0"]
+        self.scene_effects = tuple(scene.effects)
+        self.viscosity = scene.has(Viscosity)
+        self.gravity = scene.has(Gravity)
+        self.n0 = ph.n0
         self.re = ph.re
         # derived constants of the operators, computed once on the host
-        self.grad_coeff = DIM / self.constants["n0_grad"]  # eq. (3)
-        self.lap_coeff = 2.0 * DIM / (self.constants["lambda0"] * self.n0)  # eq. (4)
+        self.grad_coeff = DIM / ph.n0_grad  # eq. (3)
+        self.lap_coeff = 2.0 * DIM / (ph.lambda0 * ph.n0)  # eq. (4)
         self.c2 = ph.c * ph.c  # eq. (9)
         self.rho0 = ph.rho
         self.nu = ph.nu
         self.g = (ph.g_x, -ph.g)
         self.serial = serialize_light_loops()  # O(1)-per-particle loops
-        self.inflow = scene.inflow if Effect.INFLOW in self.effects else None
-        self.outflow = scene.outflow if Effect.OUTFLOW in self.effects else None
-        self.has_inflow, self.has_outflow = self.inflow is not None, self.outflow is not None  # for ti.static
-        self.collision = Effect.COLLISION in self.effects
-        self.guard = Effect.TIME_STEP_GUARD in self.effects
-        p = scene.params
-        self.collision_r = p.collision_distance * ph.l0
-        self.restitution = p.restitution
-        self.x_inlet = self.inflow.x_end if self.inflow else 0.0
-        self.x_inflow_start = self.inflow.x_start if self.inflow else 0.0
-        self.y_inflow = (self.inflow.bed, self.inflow.bed + (self.inflow.rows + 1) * ph.l0) if self.inflow else (0.0, 0.0)
-        self.x_outlet = self.outflow.x_out if self.outflow else 0.0
 
         capacity = capacity or scene.capacity or len(scene.particles)
-        # all fields together, before any kernel runs
+        # all fields together, before any kernel runs: the core's, the grid's, then the effects'
         self.state = ParticleState(capacity)
-        # The correction (stage 4) moves particles by dt^2 |grad P| / rho0, far less than this skin,
-        # so the cells binned at r* still hold every pair of r^{n+1} for the next step's Laplacian.
-        self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0,
-                                  periodic_x=Effect.PERIODIC in self.effects)
-        self.max_shift = ti.field(float, shape=())  # largest correction move since the last bin
+        self.particles = self.state.particles
+        grid_options = {}
+        for effect in self.scene_effects:
+            grid_options.update(effect.grid_options())
+        self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0, **grid_options)
+        self.half_skin = 0.5 * self.grid.skin
         self.acc = ti.Vector.field(DIM, float, shape=capacity)  # per-particle sum of a stage
+        self.dt_field = ti.field(float, shape=())  # the time step of the next step
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
-        if self.guard:
-            self.step_max = ti.field(float, shape=2)  # max fluid speed and acceleration of the last step
-        if self.collision:
-            self.collision_shift = ti.field(float, shape=())
+        self.moved = ti.field(float, shape=())  # the largest move since the lists were built
+        self.fluid_count = ti.field(ti.i32, shape=())  # fluid particle-steps not yet read by the host
+        self.runtimes = [rt for rt in (e.runtime(self) for e in self.scene_effects) if rt is not None]
+        self.on_predict = [rt for rt in self.runtimes if rt.predict_particle is not None]
+        self.on_corrected = [rt for rt in self.runtimes if rt.corrected_particle is not None]
+        self.on_end_of_step = [rt for rt in self.runtimes if rt.end_of_step is not None]
+        self.guard = self.runtime("time_step_guard")
+        # the step's stages as plain callables (kernels, effects' host hooks), looked up once
+        self.stages = SimpleNamespace(
+            rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
+            correct=self._correct, after_predict=[rt.after_predict for rt in self.runtimes if rt.after_predict is not None],
+            at_rstar=[rt.at_rstar for rt in self.runtimes if rt.at_rstar is not None])
 
         self.state.load(scene.particles)
-        self.particles = self.state.particles
-        self.time = 0.0
+        self._time = 0.0
         self.steps = 0
-        self.dt = ph.dt  # the time step of the next step; a time-step guard may lower it
-        # number density and pressure of the initial state (eqs. 10, 9), so that t = 0 has them too
-        self.grid.bin(self.state)
-        self._density_and_pressure()
-        self._binned_at_step = -1
+        self.dt_field[None] = ph.dt
+        self._dt = ph.dt  # the host's copy of dt_field when no guard changes it
+        self._fluid_particle_steps = 0
+        self._undrained_steps = 0
         water = (scene.particles.kinds == Kind.FLUID) | (scene.particles.kinds == Kind.INFLOW)
         self.n_created = int(np.count_nonzero(water))
         self.next_id = len(scene.particles)
-        self.inflow_columns = 0  # columns appended so far
+        if self.guard is not None:
+            self.guard.start()
+        # lists, number density and pressure of the initial state (eqs. 10, 9), so that t = 0 has them too
+        self._rebuild()
+        self._density_and_pressure(self.grid.lists)
+        self._move = 0.0  # the largest move since the build, at the current positions
+
+    def runtime(self, name: str):
+        """The runtime of the named effect, or None if the scene does not name it."""
+        return next((rt for rt in self.runtimes if rt.name == name), None)
+
+    # ---- time, held on the device when a guard sets dt ----
+
+    @property
+    def dt(self) -> float:
+        """The time step of the next step."""
+        return float(self.dt_field[None]) if self.guard is not None else self._dt
+
+    @property
+    def dt_max(self) -> float:
+        """No step is longer than this (the scene's dt)."""
+        return self.physics.dt
+
+    @property
+    def time(self) -> float:
+        if self.guard is not None:
+            for dt in self.guard.drain_log():
+                self._time += float(dt)
+        return self._time
+
+    def time_after_step(self) -> float:
+        """During a step, after the prediction: the time this step ends at."""
+        return self.time + (float(self.dt_field[None]) if self.guard is not None else self._dt)
+
+    @property
+    def fluid_particle_steps(self) -> int:
+        """The sum over the steps so far of the fluid particles each step moved."""
+        self._drain_fluid_count()
+        return self._fluid_particle_steps
+
+    def _drain_fluid_count(self) -> None:
+        self._fluid_particle_steps += int(self.fluid_count[None])
+        self.fluid_count[None] = 0
+        self._undrained_steps = 0
 
     # ---- interaction terms, each for one pair (i, j) with 0 < r < r_e ----
 
@@ -118,30 +166,26 @@ class Solver:
         return (self.particles[j].p + self.particles[i].p) * weight * inv_r * inv_r * rij  # eq. (3), before its coefficient
 
     @ti.func
-    def _collision_term(self, i, j, rij, r, inv_r):
-        # Koshizuka et al. (1998): a pair closer than alpha l0 that approaches exchanges momentum
-        # along its line of centres with restitution e; a wall or inflow particle does not give way.
-        normal = rij * inv_r
-        approach = (self.particles[i].v - self.particles[j].v).dot(normal)
-        kind = self.particles[j].kind
-        share = ti.select(kind == FLUID, 0.5, 1.0) * (1.0 + self.restitution)
-        hit = (r < self.collision_r) & (approach > 0.0) & (kind != DUMMY)
-        return ti.select(hit, -share * approach, 0.0) * normal
+    def vacate(self, i):
+        """Remove water particle i: its slot is VACANT, parked where no list reaches, until the next build."""
+        self.particles[i].kind = VACANT
+        self.particles[i].x.y = PARKED_Y
+        ti.atomic_add(self.n_removed[None], 1)
 
     # ---- stages ----
 
     @ti.kernel
-    def _viscosity(self):
-        """Stage 1a, at r^n: nu <lap u>_i by eq. (4), into acc (fluid only)."""
-        for i in range(self.state.n_live[None]):
-            if self.particles[i].kind == FLUID:
-                lap = self.grid.neighbour_sum(self.particles, i, self._laplacian_term, ti.math.vec2(0.0))
-                self.acc[i] = self.nu * self.lap_coeff * lap
-
-    @ti.kernel
-    def _predict(self, dt: float):
-        """Stage 1b, the explicit part of eq. (2): u* = u + dt (nu <lap u> + g), r* = r + dt u*.
-        Inflow particles move at their prescribed velocity; fluid past the outlet is removed."""
+    def _predict(self, lists: ti.template()) -> float:
+        """Stage 1, the explicit part of eq. (2): nu <lap u>_i by eq. (4) at r^n (fluid only), then
+        u* = u + dt (nu <lap u> + g), r* = r + dt u*; then the effects' particle hooks (inflow
+        moves, outflow removes). Returns the largest move since the lists were built."""
+        dt = self.dt_field[None]
+        if ti.static(self.viscosity):
+            for i in range(self.state.n_live[None]):
+                if self.particles[i].kind == FLUID:
+                    lap = self.grid.neighbour_sum(lists, self.particles, i, self._laplacian_term, ti.math.vec2(0.0))
+                    self.acc[i] = self.nu * self.lap_coeff * lap
+        self.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
             kind = self.particles[i].kind
@@ -154,111 +198,95 @@ class Solver:
                 v = self.particles[i].v + dt * a
                 self.particles[i].v = v
                 self.particles[i].x += dt * v
-                if ti.static(self.has_outflow):
-                    if self.particles[i].x.x > self.x_outlet:
-                        self.particles[i].kind = VACANT
-                        ti.atomic_add(self.n_removed[None], 1)
-            if ti.static(self.has_inflow):
-                if kind == INFLOW:
-                    self.particles[i].x += dt * self.particles[i].v
-                    if self.particles[i].x.x > self.x_inlet:
-                        self.particles[i].kind = FLUID
-                elif kind == FLUID:  # fluid that flows back into the inflow zone leaves through the inlet
-                    x = self.particles[i].x
-                    if self.x_inflow_start <= x.x < self.x_inlet and self.y_inflow[0] <= x.y < self.y_inflow[1]:
-                        self.particles[i].kind = VACANT
-                        ti.atomic_add(self.n_removed[None], 1)
+            for effect in ti.static(self.on_predict):
+                effect.predict_particle(i, kind, dt)
+            kind = self.particles[i].kind
+            if kind == FLUID or kind == INFLOW:
+                ti.atomic_max(self.moved[None], self.grid.moved_from_reference(self.particles, i))
+        return self.moved[None]
 
     @ti.kernel
-    def _collide(self, dt: float):
-        """Collision model at r*: velocity changes into acc, then u* += du and r* += dt du."""
-        for i in range(self.state.n_live[None]):
-            if self.particles[i].kind == FLUID:
-                self.acc[i] = self.grid.neighbour_sum(self.particles, i, self._collision_term, ti.math.vec2(0.0))
-        self.collision_shift[None] = 0.0
-        ti.loop_config(serialize=self.serial)
-        for i in range(self.state.n_live[None]):
-            if self.particles[i].kind == FLUID:
-                du = self.acc[i]
-                self.particles[i].v += du
-                self.particles[i].x += dt * du
-                ti.atomic_max(self.collision_shift[None], dt * du.norm())
-
-    @ti.kernel
-    def _density_and_pressure(self):
+    def _density_and_pressure(self, lists: ti.template()):
         """Stage 2, at r*: number density n_i (eq. 10; rho/rho0 = n/n0) and P_i = c^2 (rho - rho0)^+ (eq. 9)."""
         for i in range(self.state.n_live[None]):
-            if self.particles[i].kind != DUMMY:
-                n = self.grid.neighbour_sum(self.particles, i, self._number_density_term, 0.0)
+            kind = self.particles[i].kind
+            if kind != DUMMY and kind != VACANT:
+                n = self.grid.neighbour_sum(lists, self.particles, i, self._number_density_term, 0.0)
                 self.particles[i].n = n
                 rho = self.rho0 * n / self.n0
                 self.particles[i].p = ti.max(self.c2 * (rho - self.rho0), 0.0)
 
     @ti.kernel
-    def _correct(self, dt: float):
+    def _correct(self, lists: ti.template()) -> float:
         """Stages 3 and 4: <grad P>_i by eq. (3), then u^{n+1} = u* - dt <grad P> / rho0 and
-        r^{n+1} = r* + dt (u^{n+1} - u*)."""
+        r^{n+1} = r* + dt (u^{n+1} - u*); the effects' hooks. Returns the largest move since the
+        lists were built."""
+        dt = self.dt_field[None]
         for i in range(self.state.n_live[None]):
             if self.particles[i].kind == FLUID:
-                grad = self.grid.neighbour_sum(self.particles, i, self._pressure_gradient_term,
+                grad = self.grid.neighbour_sum(lists, self.particles, i, self._pressure_gradient_term,
                                                ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
-        self.max_shift[None] = 0.0
-        if ti.static(self.guard):
-            self.step_max[0] = 0.0
-            self.step_max[1] = 0.0
+        self.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
-            if self.particles[i].kind == FLUID:
+            kind = self.particles[i].kind
+            if kind == FLUID:
                 du = -dt * self.acc[i]
                 self.particles[i].v += du
                 self.particles[i].x += dt * du
-                ti.atomic_max(self.max_shift[None], dt * du.norm())
-                if ti.static(self.guard):
-                    ti.atomic_max(self.step_max[0], self.particles[i].v.norm())
-                    ti.atomic_max(self.step_max[1], (self.acc[i] - ti.math.vec2(self.g)).norm())
+                self.fluid_count[None] += 1
+                for effect in ti.static(self.on_corrected):
+                    effect.corrected_particle(i, self.acc[i])
+            if kind == FLUID or kind == INFLOW:
+                ti.atomic_max(self.moved[None], self.grid.moved_from_reference(self.particles, i))
+        for effect in ti.static(self.on_end_of_step):
+            effect.end_of_step()
+        return self.moved[None]
 
     def step(self) -> None:
-        dt = self.dt
-        if self.viscosity:
-            if not self._bins_hold():
-                self.grid.bin(self.state)  # neighbours at r^n for the Laplacian
-            self._viscosity()
-        self._predict(dt)  # u*, r*; inflow moves, outflow removes
-        if self.inflow is not None:
-            self._feed_inflow(self.time + dt)
-        self.grid.bin(self.state)  # neighbours at r*
-        if self.collision:
-            self._collide(dt)
-            if self.collision_shift[None] > self.grid.skin:
-                self.grid.bin(self.state)
-        self._density_and_pressure()  # n*, P
-        self._correct(dt)  # grad P; u^{n+1}, r^{n+1}
-        self._binned_at_step = self.steps
-        self.time += dt
+        st = self.stages
+        if self._move > self.half_skin:
+            st.rebuild()  # lists for the Laplacian at r^n
+        self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
+        for hook in st.after_predict:
+            hook()
+        if self._move > self.half_skin:
+            st.rebuild()  # lists at r*
+        for hook in st.at_rstar:
+            if hook():  # it moved particles
+                self._move = self.grid.largest_move(self.state)
+                if self._move > self.half_skin:
+                    st.rebuild()
+        st.density_and_pressure(self.grid.lists)  # eqs. (10), (9): n*, P
+        self._move = st.correct(self.grid.lists)  # eq. (3): grad P; u^{n+1}, r^{n+1}
+        if self.guard is None:
+            self._time += self._dt
         self.steps += 1
+        self._undrained_steps += 1
+        if self._undrained_steps >= FLUID_STEP_DRAIN:
+            self._drain_fluid_count()  # the device's i32 count, long before it could overflow
 
-    def _feed_inflow(self, t: float) -> None:
-        """Append a column of INFLOW particles at the upstream end each time the inflow has moved l0."""
-        inflow, l0 = self.inflow, self.physics.l0
-        travelled = inflow.velocity * t
-        due = math.floor(travelled / l0 + 1e-9)
-        while self.inflow_columns < due:
-            self.inflow_columns += 1
-            x = inflow.x_start + 0.5 * l0 + (travelled - self.inflow_columns * l0)
-            y = inflow.bed + (np.arange(inflow.rows) + 0.5) * l0
-            positions = np.stack([np.full(inflow.rows, x), y], axis=1)
-            velocities = np.tile([inflow.velocity, 0.0], (inflow.rows, 1))
-            self.append(positions, velocities, np.full(inflow.rows, int(Kind.INFLOW)))
+    def _rebuild(self) -> None:
+        self.grid.build_lists(self.state)
+        self._move = 0.0
 
-    def step_extremes(self) -> tuple:
-        """Max fluid speed and acceleration of the last step (with Effect.TIME_STEP_GUARD)."""
-        values = self.step_max.to_numpy()
-        return float(values[0]), float(values[1])
+    def time_stages(self) -> StageTimes:
+        """Time every stage of the step from now on; returns the record."""
+        times = StageTimes()
+        st = self.stages
+        st.rebuild = times.wrap("neighbour lists (bin + build)", st.rebuild)
+        st.predict = times.wrap("prediction (4), (2)", st.predict)
+        st.density_and_pressure = times.wrap("number density and pressure (10), (9)", st.density_and_pressure)
+        st.correct = times.wrap("pressure gradient and correction (3)", st.correct)
+        st.after_predict = [times.wrap(f"{rt.name} after the prediction", rt.after_predict)
+                            for rt in self.runtimes if rt.after_predict is not None]
+        st.at_rstar = [times.wrap(f"{rt.name} at r*", rt.at_rstar) for rt in self.runtimes if rt.at_rstar is not None]
+        return times
 
-    def _bins_hold(self) -> bool:
-        """True if the last bin (at r* of the previous step) is still exact for the current positions."""
-        return self._binned_at_step == self.steps - 1 and self.max_shift[None] <= self.grid.skin
+    def lists_hold(self) -> bool:
+        """True if the neighbour lists are exact for the current positions."""
+        return self._move <= self.half_skin
 
     # ---- adding and removing particles (slots past n_live are reused) ----
 
@@ -288,7 +316,7 @@ class Solver:
         ids = range(self.next_id, self.next_id + count)
         self.next_id += count
         self.n_created += int(np.count_nonzero((kinds == FLUID) | (kinds == INFLOW)))
-        self._binned_at_step = -2  # new particles are in no cell yet
+        self._move = np.inf  # new particles are in no list yet
         return ids
 
     @ti.kernel
@@ -298,9 +326,10 @@ class Solver:
                 self.particles[i].kind = VACANT
 
     def remove_walls(self, ids: range) -> None:
-        """Remove the WALL and DUMMY particles with these ids (e.g. a structure being rebuilt)."""
+        """Remove the WALL and DUMMY particles with these ids (e.g. a structure being rebuilt); the
+        next step rebuilds the lists."""
         self._vacate_ids(ids.start, ids.stop)
-        self._binned_at_step = -2
+        self._move = np.inf
 
     @ti.kernel
     def _vacate_fluid_near(self, points: ti.types.ndarray(), radius: float) -> ti.i32:
@@ -310,16 +339,15 @@ class Solver:
                 for k in range(points.shape[0]):
                     d = self.particles[i].x - ti.math.vec2(points[k, 0], points[k, 1])
                     if d.norm() < radius and self.particles[i].kind == FLUID:
-                        self.particles[i].kind = VACANT
+                        self.vacate(i)
                         removed += 1
-        self.n_removed[None] += removed
         return removed
 
     def remove_fluid_near(self, points, radius: float) -> int:
         """Remove fluid closer than ``radius`` to any of ``points`` (counted as removed in the ledger)."""
         real = np.float64 if self.state.real == ti.f64 else np.float32
         removed = self._vacate_fluid_near(np.ascontiguousarray(points, real), radius)
-        self._binned_at_step = -2
+        self._move = np.inf
         return int(removed)
 
     @ti.kernel
@@ -340,20 +368,30 @@ class Solver:
 
     # ---- the whole state, for checkpoints ----
 
+    SCALARS = ("time", "steps", "n_created", "next_id", "n_removed", "n_left", "n_nonfinite", "move", "dt",
+               "fluid_particle_steps")
+
     def export_state(self, particles: dict = None) -> dict:
-        """Everything the next step depends on: the live particles in slot order, the cell ranges
-        (so that a resumed run sums over neighbours in the same order) and the counters.
-        ``particles`` may pass an earlier snapshot instead (its cell ranges are then not kept)."""
-        snap = particles if particles is not None else self.state.snapshot()
-        exact = particles is None and self._bins_hold()
-        return {
-            **{f"particle_{name}": array for name, array in snap.items()},
-            "cell_start": self.grid.start.to_numpy() if exact else np.zeros(0, np.int32),
-            "scalars": np.array([self.time, self.steps, self.n_created, self.next_id, self.inflow_columns,
-                                 int(self.n_removed[None]), int(self.grid.n_left[None]),
-                                 int(self.grid.n_nonfinite[None]), float(self.max_shift[None]), self.dt],
-                                np.float64),
-        }
+        """Everything the next step depends on: the live particles in slot order (VACANT slots
+        included), the neighbour lists with the positions they were built at (so that a resumed run
+        sums over the same neighbours in the same order), the counters and the effects' state.
+        ``particles`` may pass an earlier snapshot instead (the lists are then rebuilt on resume)."""
+        exact = particles is None
+        snap = self.state.snapshot(vacant=True) if exact else particles
+        n = len(snap["kind"])
+        out = {f"particle_{name}": array for name, array in snap.items()}
+        if exact and self.lists_hold():
+            lists = self.grid.lists
+            out.update(list_x_ref=self.grid.x_ref.to_numpy()[:n], list_count=lists.count.to_numpy()[:n],
+                       list_index=lists.index.to_numpy()[:n])
+        scalars = {"time": self.time, "steps": self.steps, "n_created": self.n_created, "next_id": self.next_id,
+                   "n_removed": int(self.n_removed[None]), "n_left": int(self.grid.n_left[None]),
+                   "n_nonfinite": int(self.grid.n_nonfinite[None]), "move": self._move if exact else np.inf,
+                   "dt": self.dt, "fluid_particle_steps": self.fluid_particle_steps}
+        out["scalars"] = np.array([scalars[k] for k in self.SCALARS], np.float64)
+        for rt in self.runtimes:
+            out.update({f"effect_{rt.name}_{key}": value for key, value in rt.export_state().items()})
+        return out
 
     def import_state(self, data: dict) -> None:
         n = len(data["particle_kind"])
@@ -365,22 +403,33 @@ class Solver:
             full[name][n:] = -1 if name == "kind" else 0
         self.state.particles.from_numpy(full)
         self.state.n_live[None] = n
-        s = data["scalars"]
-        self.time = float(s[0])
-        self.steps, self.n_created, self.next_id, self.inflow_columns = (int(v) for v in s[1:5])
-        self.n_removed[None], self.grid.n_left[None], self.grid.n_nonfinite[None] = (int(v) for v in s[5:8])
-        self.max_shift[None] = float(s[8])
-        self.dt = float(s[9])
-        if len(data["cell_start"]):
-            self.grid.start.from_numpy(data["cell_start"])
-            self._binned_at_step = self.steps - 1
+        s = dict(zip(self.SCALARS, data["scalars"]))
+        self._time, self._dt = float(s["time"]), float(s["dt"])
+        self.dt_field[None] = self._dt
+        self.steps, self.n_created, self.next_id = int(s["steps"]), int(s["n_created"]), int(s["next_id"])
+        self.n_removed[None], self.grid.n_left[None], self.grid.n_nonfinite[None] = (
+            int(s["n_removed"]), int(s["n_left"]), int(s["n_nonfinite"]))
+        self._fluid_particle_steps, self.fluid_count[None] = int(s["fluid_particle_steps"]), 0
+        for rt in self.runtimes:
+            prefix = f"effect_{rt.name}_"
+            rt.import_state({k[len(prefix):]: v for k, v in data.items() if k.startswith(prefix)})
+        if "list_index" in data:
+            width = data["list_index"].shape[1]
+            if width != self.grid.lists.width:
+                self.grid.grow(width)
+            for field, values in ((self.grid.x_ref, data["list_x_ref"]), (self.grid.lists.count, data["list_count"]),
+                                  (self.grid.lists.index, data["list_index"])):
+                whole = field.to_numpy()
+                whole[:n] = values
+                field.from_numpy(whole)
+            self._move = float(s["move"])
         else:
-            self._binned_at_step = -2
+            self._move = np.inf
 
     # ---- measurements ----
 
     def counts(self) -> dict:
-        kinds = self.state.snapshot()["kind"]
+        kinds = self.state.snapshot()["kind"]  # VACANT slots are not particles
         return {"live": int(len(kinds)), "fluid": int(np.count_nonzero(kinds == FLUID)),
                 "inflow": int(np.count_nonzero(kinds == INFLOW)),
                 "wall": int(np.count_nonzero(kinds == WALL)), "dummy": int(np.count_nonzero(kinds == DUMMY)),

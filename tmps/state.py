@@ -37,7 +37,26 @@ class ParticleState:
         })
         self.n_live[None] = n
 
-    def snapshot(self) -> dict:
-        """Host copies of the live particles' arrays, keyed by member name."""
-        n = self.n_live[None]
-        return {name: array[:n] for name, array in self.particles.to_numpy().items()}
+    @ti.kernel
+    def _export(self, x: ti.types.ndarray(), v: ti.types.ndarray(), p: ti.types.ndarray(), n: ti.types.ndarray(),
+                kind: ti.types.ndarray(), pid: ti.types.ndarray()):
+        for i in range(x.shape[0]):
+            for d in ti.static(range(2)):
+                x[i, d] = self.particles[i].x[d]
+                v[i, d] = self.particles[i].v[d]
+            p[i], n[i] = self.particles[i].p, self.particles[i].n
+            kind[i], pid[i] = self.particles[i].kind, self.particles[i].id
+
+    def snapshot(self, vacant: bool = False) -> dict:
+        """Host copies of the live particles' arrays, keyed by member name (one kernel launch);
+        with ``vacant`` the slots of removed particles that wait for the next binning too, in slot order."""
+        count = self.n_live[None]
+        real = np.float64 if self.real == ti.f64 else np.float32
+        arrays = {"x": np.empty((count, 2), real), "v": np.empty((count, 2), real), "p": np.empty(count, real),
+                  "n": np.empty(count, real), "kind": np.empty(count, np.int32), "id": np.empty(count, np.int32)}
+        if count:
+            self._export(*arrays.values())
+        if vacant:
+            return arrays
+        keep = arrays["kind"] >= 0
+        return arrays if keep.all() else {name: array[keep] for name, array in arrays.items()}

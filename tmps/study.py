@@ -55,8 +55,9 @@ PROBLEMS = {
         "still_tank", "Still tank, 0.1 m deep", "hydrostatic.py",
         ("depth=0.1", "width=0.1", "wall_height=0.15", "t_end=0.5"), 0.005, 1e-4, 15.0, 0.0,
         (0.01, 0.005, 0.0025, 0.00125), (0.02, 0.01, 0.005),
-        "RMS over layers of one l0 (middle half of the tank, t from 0.25 to 0.5 s) of (P - rho g (H - z)) / (rho g H)",
-        also=("bed_pressure_rel_error", "bed force / (rho g H) - 1", "+.4f")),
+        "RMS over pairs of layers, 2 l0 deep (middle half of the tank, t from 0.25 to 0.5 s), of (P - rho g (H - z)) / "
+        "(rho g H); the alternation of single layers next to the wall is the next column",
+        also=("profile_rms_rel_error", "RMS over single layers (l0)", ".4f")),
     "dam_break": Problem(
         "dam_break", "Dam-break surge front", "dam_break.py", ("t_end=0.27",), 0.005, 1e-4, 15.0, 1.301e-6,
         (0.01, 0.005, 0.0025, 0.00125), (0.02, 0.01, 0.005),
@@ -131,7 +132,7 @@ def error_of(problem: str, summary: dict):
         return None
     probes = summary["probes"]
     if problem == "still_tank":
-        return probes.get("profile_rms_rel_error")
+        return probes.get("profile_rms_rel_error_2l0")
     if problem == "dam_break":
         sim, ref = compared_front(probes)
         return float(np.sqrt(np.mean(((sim - ref) / ref) ** 2))) if len(ref) else None

@@ -1,0 +1,68 @@
+"""The effect records a scene names and the points of the step where their runtimes act.
+
+An effect is a frozen dataclass of its parameters, deriving from ``Effect``, with a ``name`` for
+summaries. Its ``runtime(solver)`` builds the object that does the work (None where the core step
+carries the effect, as for gravity and viscosity). The solver builds the runtimes of the named
+effects only, right after allocating its own fields and before any kernel runs, so an effect the
+scene does not name allocates no field and compiles no code.
+
+A runtime (``EffectRuntime``) allocates its fields in its constructor and contributes at these
+points of ``Solver.step`` (each is None unless the runtime defines it):
+
+- ``predict_particle(i, kind, dt)``: ``ti.func``, inside the prediction kernel, for every live
+  particle after the core has moved the fluid to u*, r*; ``kind`` is the particle's kind before the step;
+- ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow);
+- ``at_rstar()``: host code launching the effect's kernels at r*, after the neighbour lists are
+  known to hold and before number density; returns True if it moved particles;
+- ``corrected_particle(i, pressure_acceleration)``: ``ti.func``, inside the correction kernel, for
+  every fluid particle after u^{n+1}, r^{n+1};
+- ``end_of_step()``: ``ti.func``, once at the end of the correction kernel (runs serially).
+
+and for the run around the step: ``sync()`` (bring device-held figures to the host),
+``export_state()`` / ``import_state(data)`` (checkpoints) and ``figures()`` (summary.json).
+"""
+from dataclasses import asdict, dataclass
+import typing
+
+
+@dataclass(frozen=True)
+class Effect:
+    name: typing.ClassVar[str] = "effect"
+
+    def runtime(self, solver):
+        """The object that carries this effect in ``solver``; None if the core step does."""
+        return None
+
+    def grid_options(self) -> dict:
+        """Options this effect sets on the neighbour grid (tmps.neighbours.NeighbourGrid)."""
+        return {}
+
+    def describe(self) -> dict:
+        return {"name": self.name, **asdict(self)}
+
+
+class EffectRuntime:
+    predict_particle = None
+    after_predict = None
+    at_rstar = None
+    corrected_particle = None
+    end_of_step = None
+
+    def __init__(self, record, solver):
+        self.record, self.solver = record, solver
+
+    @property
+    def name(self) -> str:
+        return self.record.name
+
+    def sync(self) -> None:
+        pass
+
+    def export_state(self) -> dict:
+        return {}
+
+    def import_state(self, data: dict) -> None:
+        pass
+
+    def figures(self) -> dict:
+        return {}

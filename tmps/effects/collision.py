@@ -1,0 +1,65 @@
+"""Collision model (Koshizuka et al. 1998): a pair closer than alpha l0 that approaches exchanges
+momentum along its line of centres with restitution e; a wall or inflow particle does not give way.
+Acts at r*, after the neighbour lists are known to hold and before number density."""
+from dataclasses import dataclass
+
+import taichi as ti
+
+from tmps.effects.base import Effect, EffectRuntime
+from tmps.errors import require
+from tmps.kinds import Kind
+
+FLUID, DUMMY = int(Kind.FLUID), int(Kind.DUMMY)
+
+
+@dataclass(frozen=True)
+class Collision(Effect):
+    name = "collision"
+    distance: float = 0.5  # alpha: collision distance / l0
+    restitution: float = 0.2  # e
+
+    def __post_init__(self):
+        require(0 < self.distance < 1, "collision_distance", self.distance, "collision distance / l0 must be in (0, 1)")
+        require(0 <= self.restitution <= 1, "restitution", self.restitution, "must be in [0, 1]")
+
+    def runtime(self, solver):
+        return CollisionRuntime(self, solver)
+
+
+@ti.data_oriented
+class CollisionRuntime(EffectRuntime):
+    def __init__(self, record, solver):
+        super().__init__(record, solver)
+        self.particles, self.acc = solver.particles, solver.acc
+        self.radius = record.distance * solver.physics.l0
+        self.restitution = float(record.restitution)
+        self.shift = ti.field(float, shape=())  # largest move the collisions made in this step
+
+    @ti.func
+    def _term(self, i, j, rij, r, inv_r):
+        normal = rij * inv_r
+        approach = (self.particles[i].v - self.particles[j].v).dot(normal)
+        kind = self.particles[j].kind
+        share = ti.select(kind == FLUID, 0.5, 1.0) * (1.0 + self.restitution)
+        hit = (r < self.radius) & (approach > 0.0) & (kind != DUMMY)
+        return ti.select(hit, -share * approach, 0.0) * normal
+
+    @ti.kernel
+    def _collide(self, lists: ti.template()) -> float:
+        """Velocity changes into acc, then u* += du and r* += dt du."""
+        dt = self.solver.dt_field[None]
+        for i in range(self.solver.state.n_live[None]):
+            if self.particles[i].kind == FLUID:
+                self.acc[i] = self.solver.grid.neighbour_sum(lists, self.particles, i, self._term, ti.math.vec2(0.0))
+        self.shift[None] = 0.0
+        ti.loop_config(serialize=self.solver.serial)
+        for i in range(self.solver.state.n_live[None]):
+            if self.particles[i].kind == FLUID:
+                du = self.acc[i]
+                self.particles[i].v += du
+                self.particles[i].x += dt * du
+                ti.atomic_max(self.shift[None], dt * du.norm())
+        return self.shift[None]
+
+    def at_rstar(self) -> bool:
+        return self._collide(self.solver.grid.lists) > 0.0

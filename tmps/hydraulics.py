@@ -239,64 +239,85 @@ class FlumeMonitor:
         return self.outflow_log[-1][1]
 
 
+# The regime rule's numbers, used by the rule, the summary's keys and its text alike.
+REACH = (0.10, 0.50)  # where the layers are compared [m from the step face]
+NEAR_BED_DEPTH = 0.02  # the near-bed layer: the lowest this many metres
+UPPER_FRACTION = 1.0 / 3.0  # the upper layer: this top fraction of the depth
+JET_SPEED = 0.2  # a layer carries the jet when its mean u exceeds this times v_in
+MARGIN = 0.1  # ... and exceeds the other layer's by this times v_in
+REVERSE_BED_REACH = (0.25, 0.45)  # where the undular jump reverses the bed flow [m]
+VORTEX_REACH = (0.15, 0.35)  # where a plunging jet's vortex reverses the upper flow [m]
+ROLLER_REACH = (0.0, 0.10)  # where the roller by the step turns the flow over the depth [m]
+ROLLER_SPEED = 0.05  # u must exceed +this and fall below -this in one column there [m/s]
+JET_SEARCH = (0.0, 0.6)  # where the near-bed speed peak (the jet meeting the bed) is sought [m]
+CREST_PROMINENCE = 0.003  # a surface crest stands at least this above its surroundings [m]
+
+
+def _cm(reach) -> str:
+    return f"x{100 * reach[0]:g}_{100 * reach[1]:g}cm"
+
+
 def classify(p, x, eta, xc, yc, u) -> dict:
     """Which flow formed below the step, from the time-averaged field (numbers kept beside the verdict).
 
-    Plunging jet: the main flow runs along the bed downstream of the step (near-bed u > 0) with slower
-    or reversed water above it. Undular jump: the main flow rides the surface (surface-layer u > 0)
-    over reversed flow along the bed, and the surface carries waves. Where neither layer is faster
-    by 0.1 v_in, the verdict is transitional.
+    ``x``, ``eta``: profile bin centres and surface elevation; ``xc``, ``yc``: cell centres of the
+    velocity grid, ``u[i, j]`` its x-velocity (NaN where dry). Plunging jet: the main flow runs along
+    the bed downstream of the step (near-bed u > JET_SPEED v_in) and faster than the upper layer by
+    MARGIN v_in. Undular jump: the main flow rides the surface by the same measures, with reverse
+    flow on the bed over REVERSE_BED_REACH. Anything else is transitional.
     """
     v_in = p.v_in
-    near_bed = np.array([_mean_finite(col[:2]) for col in u])  # lowest 2 cm
+    near_cells = max(1, int(round(NEAR_BED_DEPTH / (yc[1] - yc[0])))) if len(yc) > 1 else 1
+    near_bed = np.array([_mean_finite(col[:near_cells]) for col in u])
     depth = np.interp(xc, x, np.nan_to_num(eta, nan=0.0))  # surface elevation over the cell columns
-    upper = np.array([_mean_finite(col[(yc > 2.0 / 3.0 * d) & (yc < d)]) for col, d in zip(u, depth)])
+    upper = np.array([_mean_finite(col[(yc > (1.0 - UPPER_FRACTION) * d) & (yc < d)]) for col, d in zip(u, depth)])
 
-    def over(values, a, b):
-        sel = (xc >= a) & (xc <= b)
-        return values[sel]
+    def over(values, reach):
+        return values[(xc >= reach[0]) & (xc <= reach[1])]
 
-    reach = (0.10, 0.50)
-    bed_flow = over(near_bed, *reach)
-    top_flow = over(upper, *reach)
-    bed_u = _mean_finite(bed_flow)
-    top_u = _mean_finite(top_flow)
-    jet_on_bed_fraction = float(np.mean(bed_flow > 0.2 * v_in)) if len(bed_flow) else 0.0
-    surface_jet_fraction = float(np.mean(top_flow > 0.2 * v_in)) if len(top_flow) else 0.0
-    reverse_above_25 = _min_finite(over(upper, 0.15, 0.35))
-    reverse_bed_35 = _min_finite(over(near_bed, 0.25, 0.45))
-    near_step = [col for col, xv in zip(u, xc) if 0.0 <= xv <= 0.10]
-    roller_5 = bool(any(np.nanmax(c) > 0.05 and np.nanmin(c) < -0.05 for c in near_step if np.isfinite(c).any()))
+    bed_flow, top_flow = over(near_bed, REACH), over(upper, REACH)
+    bed_u, top_u = _mean_finite(bed_flow), _mean_finite(top_flow)
+    jet_on_bed_fraction = float(np.mean(bed_flow > JET_SPEED * v_in)) if len(bed_flow) else 0.0
+    surface_jet_fraction = float(np.mean(top_flow > JET_SPEED * v_in)) if len(top_flow) else 0.0
+    reverse_above = _min_finite(over(upper, VORTEX_REACH))
+    reverse_bed = _min_finite(over(near_bed, REVERSE_BED_REACH))
+    near_step = [col for col, xv in zip(u, xc) if ROLLER_REACH[0] <= xv <= ROLLER_REACH[1]]
+    roller = bool(any(np.nanmax(c) > ROLLER_SPEED and np.nanmin(c) < -ROLLER_SPEED
+                      for c in near_step if np.isfinite(c).any()))
     crests = surface_crests(x, eta, p)
-    after = (xc >= 0.0) & (xc <= 0.6) & np.isfinite(near_bed)
+    after = (xc >= JET_SEARCH[0]) & (xc <= JET_SEARCH[1]) & np.isfinite(near_bed)
     jet_x = float(xc[after][np.argmax(near_bed[after])]) if after.any() else None
     flat = eta[(x >= 0.3) & (x <= p.station_x) & np.isfinite(eta)]
-    margin = 0.1 * v_in  # one layer must clearly carry the flow
-    plunging = bed_u > 0.2 * v_in and bed_u > top_u + margin
-    undular = (top_u > 0.2 * v_in and top_u > bed_u + margin and reverse_bed_35 is not None
-               and reverse_bed_35 < 0)
+    margin = MARGIN * v_in
+    plunging = bed_u > JET_SPEED * v_in and bed_u > top_u + margin
+    undular = (top_u > JET_SPEED * v_in and top_u > bed_u + margin and reverse_bed is not None and reverse_bed < 0)
     verdict = "plunging jet" if plunging else "undular jump" if undular else "transitional"
+    reach, bed_cm = _cm(REACH), f"{100 * NEAR_BED_DEPTH:g} cm"
+    third = abs(UPPER_FRACTION - 1.0 / 3.0) < 1e-12
+    upper_key, upper_name = ("upper_third", "top third of the depth") if third else (
+        f"upper_{UPPER_FRACTION:g}", f"top {UPPER_FRACTION:g} of the depth")
     return {
         "verdict": verdict,
-        "mean_near_bed_u_x10_50cm_m_per_s": bed_u,
-        "mean_upper_third_u_x10_50cm_m_per_s": top_u,
-        "near_bed_u_above_0.2_v_in_fraction_x10_50cm": jet_on_bed_fraction,
-        "upper_third_u_above_0.2_v_in_fraction_x10_50cm": surface_jet_fraction,
-        "min_upper_layer_u_x15_35cm_m_per_s": reverse_above_25,
-        "min_near_bed_u_x25_45cm_m_per_s": reverse_bed_35,
-        "roller_x0_10cm": roller_5,
+        f"mean_near_bed_u_{reach}_m_per_s": bed_u,
+        f"mean_{upper_key}_u_{reach}_m_per_s": top_u,
+        f"near_bed_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": jet_on_bed_fraction,
+        f"{upper_key}_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": surface_jet_fraction,
+        f"min_upper_layer_u_{_cm(VORTEX_REACH)}_m_per_s": reverse_above,
+        f"min_near_bed_u_{_cm(REVERSE_BED_REACH)}_m_per_s": reverse_bed,
+        f"roller_{_cm(ROLLER_REACH)}": roller,
         "jet_meets_bed_x_cm": None if jet_x is None else 100 * jet_x,
         "surface_crests_x_cm": [100 * c for c in crests],
         "surface_crest_count": len(crests),
         "surface_range_x30cm_to_station_cm": float(100 * (flat.max() - flat.min())) if len(flat) else None,
-        "rule": "over x = 10-50 cm, near bed = lowest 2 cm, upper = top third of the depth. plunging: mean "
-                "near-bed u > 0.2 v_in and above the upper layer's by 0.1 v_in; undular: mean upper u > 0.2 v_in "
-                "and above the near-bed one by 0.1 v_in, with reverse flow on the bed at x = 25-45 cm; else "
-                "transitional",
+        "rule": f"over x = {100 * REACH[0]:g}-{100 * REACH[1]:g} cm, near bed = lowest {bed_cm}, upper = "
+                f"{upper_name}. plunging: mean near-bed u > {JET_SPEED:g} v_in and above the upper layer's by "
+                f"{MARGIN:g} v_in; undular: mean upper u > {JET_SPEED:g} v_in and above the near-bed one by "
+                f"{MARGIN:g} v_in, with reverse flow on the bed at x = {100 * REVERSE_BED_REACH[0]:g}-"
+                f"{100 * REVERSE_BED_REACH[1]:g} cm; else transitional",
     }
 
 
-def surface_crests(x, eta, p, prominence=0.003):
+def surface_crests(x, eta, p, prominence=CREST_PROMINENCE):
     """Crests of the averaged surface from x = 5 cm to the station: local maxima (of the surface
     smoothed over 3 cm) whose prominence, the height above the higher of the lowest points between
     them and the next higher surface on either side, is at least ``prominence``."""

@@ -1,4 +1,7 @@
-"""The drop flume at a coarse resolution (l0 = 10 mm): inflow, ledger, walls, stability, bad input."""
+"""The drop flume at a coarse resolution (l0 = 10 mm): inflow, ledger, walls, stability, bad input,
+and the averages of a run that ends before its steady state."""
+import json
+
 import numpy as np
 import pytest
 
@@ -99,3 +102,20 @@ def test_bad_flume_parameters(args, message, tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_path):
+    done = run_cli(SCENES / "plunging.py", "--set", "l0=0.01", "--set", "average_time=0.5", "--t-end", "1.2",
+                   "--no-video", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    probes = summary["probes"]
+    assert probes["phase_reached"] == "spin-up" and probes["averaged"] and probes["steady"] is False
+    assert 0.9 * 0.5 - 0.02 <= probes["average_window_s"] <= 0.5 + 0.02  # the run's last average_time
+    assert probes["average_from_s"] == pytest.approx(1.2 - probes["average_window_s"], abs=0.011)
+    profile = np.genfromtxt(tmp_path / "profile.csv", delimiter=",", names=True)
+    assert np.isfinite(profile["surface_cm"]).sum() > 50
+    with np.load(tmp_path / "velocity.npz") as npz:
+        assert not bool(npz["steady"]) and np.isfinite(npz["u_m_per_s"]).sum() > 100
+    assert (tmp_path / "figure.png").stat().st_size > 10_000
+    assert probes["regime"]["verdict"] in ("plunging jet", "undular jump", "transitional")

@@ -10,7 +10,12 @@ time-averaged surface profile, velocity field and discharges, and the regime ver
   ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in).
 - ``averaging``: profile, velocity field, discharges and tailwater depth are averaged over
   ``average_time``; then the run ends.
+
+A run that ends before its steady state (a short ``t_end``, Ctrl-C) still writes its profile,
+velocity field and figure, averaged over its last ``average_time`` (kept as ROLLING_BLOCKS blocks),
+marked as not steady in the figure and the summary (``"steady": false``).
 """
+from collections import deque
 from dataclasses import replace
 import math
 from pathlib import Path
@@ -24,6 +29,50 @@ from tmps.simulation import StopSimulation
 
 BIN = 0.01  # profile bins and velocity cells [m]
 BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this (as in probes.SurgeFront)
+ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
+
+
+class Window:
+    """Sums over a window of samples of the time-averaged surface, velocity field, section
+    discharges and station depth, with the outlet's count at the window's ends."""
+
+    def __init__(self, n_bins, shape, sections, t0, removed0):
+        self.eta_sum, self.eta_hits = np.zeros(n_bins), np.zeros(n_bins)
+        self.u_sum, self.v_sum, self.hits = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        self.section_sums = dict.fromkeys(sections, 0.0)
+        self.station_sum, self.samples = 0.0, 0
+        self.t0 = self.t1 = t0
+        self.removed0 = self.removed1 = removed0
+
+    def add(self, origin, eta, xy, v, q, h_station, t, removed):
+        """One sample: ``xy``, ``v`` of the fluid; ``origin`` the velocity grid's lower left corner."""
+        seen = np.isfinite(eta)
+        self.eta_sum[seen] += eta[seen]
+        self.eta_hits[seen] += 1
+        i = np.floor((xy[:, 0] - origin[0]) / BIN).astype(int)
+        j = np.floor((xy[:, 1] - origin[1]) / BIN).astype(int)
+        ok = (i >= 0) & (i < self.u_sum.shape[0]) & (j >= 0) & (j < self.u_sum.shape[1])
+        np.add.at(self.u_sum, (i[ok], j[ok]), v[ok, 0])
+        np.add.at(self.v_sum, (i[ok], j[ok]), v[ok, 1])
+        np.add.at(self.hits, (i[ok], j[ok]), 1)
+        for name, value in q.items():
+            self.section_sums[name] += value
+        self.station_sum += h_station
+        self.samples += 1
+        self.t1, self.removed1 = t, removed
+
+    @classmethod
+    def joined(cls, windows):
+        """One window over consecutive windows."""
+        first = windows[0]
+        out = cls(len(first.eta_sum), first.u_sum.shape, first.section_sums, first.t0, first.removed0)
+        for w in windows:
+            for name in ("eta_sum", "eta_hits", "u_sum", "v_sum", "hits", "station_sum", "samples"):
+                setattr(out, name, getattr(out, name) + getattr(w, name))
+            for key, value in w.section_sums.items():
+                out.section_sums[key] += value
+        out.t1, out.removed1 = windows[-1].t1, windows[-1].removed1
+        return out
 
 
 class FlumeMonitor:
@@ -49,20 +98,14 @@ class FlumeMonitor:
         self.outflow_log = []  # (t, particles removed through the outlet so far)
         self.displaced = 0  # fluid removed by weir rebuilds (not outflow)
         self.series = []  # (t, phase, station depth, q sections ...)
-        # averaging accumulators
+        # averaging: the steady window, and the last blocks of the run for one that ends unsteady
         self.edges = np.arange(inflow.x_end, p.weir_x + 1e-9, BIN)
-        self.eta_sum = np.zeros(len(self.edges) - 1)
-        self.eta_hits = np.zeros(len(self.edges) - 1)
         self.gx = np.arange(-0.1, p.weir_x + 1e-9, BIN)
         self.gy = np.arange(0.0, p.wall_height + 1e-9, BIN)
-        shape = (len(self.gx) - 1, len(self.gy) - 1)
-        self.u_sum, self.v_sum, self.hits = np.zeros(shape), np.zeros(shape), np.zeros(shape)
-        self.samples = 0
         self.sections = {"inlet": inflow.x_end + 2 * p.re_over_l0 * p.l0, "below_step": 0.6 * p.station_x,
                          "station": p.station_x}
-        self.section_sums = dict.fromkeys(self.sections, 0.0)
-        self.station_sum = 0.0
-        self.removed_at_average_start = None
+        self.steady_window = None
+        self.recent = deque(maxlen=ROLLING_BLOCKS)
 
     # ---- measurements on one snapshot ----
 
@@ -106,6 +149,10 @@ class FlumeMonitor:
         q = {name: self.section_discharge(x, u, water, xs) for name, xs in self.sections.items()}
         self.series.append((t, self.phase, h_station, q["inlet"], q["below_step"], q["station"], self.crest))
 
+        fluid = kind == Kind.FLUID
+        sample = (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q, h_station, t,
+                  self.outflow_removed(solver))
+        self.add_to_recent(sample)
         if self.phase == "spin-up":
             self.station_depths.append(h_station)
             if t >= self.next_control:
@@ -115,9 +162,9 @@ class FlumeMonitor:
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
                     self.phase, self.t_steady, self.t_averaged_from = "averaging", t, t
-                    self.removed_at_average_start = self.outflow_removed(solver)
+                    self.steady_window = self.new_window(t, self.outflow_removed(solver))
         elif self.phase == "averaging":
-            self.accumulate(snap, eta, q, h_station)
+            self.steady_window.add((self.gx[0], self.gy[0]), *sample)
             if t - self.t_averaged_from >= self.p.average_time:
                 self.phase = "averaged"
                 raise StopSimulation(f"steady state averaged over {self.p.average_time:g} s", finished=True)
@@ -163,34 +210,29 @@ class FlumeMonitor:
         c0, c1 = np.interp(t0, times, counts), np.interp(t1, times, counts)
         return (c1 - c0) * self.l0**2 / max(t1 - t0, 1e-12)
 
-    def accumulate(self, snap, eta, q, h_station):
-        seen = np.isfinite(eta)
-        self.eta_sum[seen] += eta[seen]
-        self.eta_hits[seen] += 1
-        fluid = snap["kind"] == Kind.FLUID
-        xy, v = snap["x"][fluid].astype(float), snap["v"][fluid].astype(float)
-        i = np.floor((xy[:, 0] - self.gx[0]) / BIN).astype(int)
-        j = np.floor((xy[:, 1] - self.gy[0]) / BIN).astype(int)
-        ok = (i >= 0) & (i < self.u_sum.shape[0]) & (j >= 0) & (j < self.u_sum.shape[1])
-        np.add.at(self.u_sum, (i[ok], j[ok]), v[ok, 0])
-        np.add.at(self.v_sum, (i[ok], j[ok]), v[ok, 1])
-        np.add.at(self.hits, (i[ok], j[ok]), 1)
-        for name, value in q.items():
-            self.section_sums[name] += value
-        self.station_sum += h_station
-        self.samples += 1
+    def new_window(self, t, removed) -> Window:
+        return Window(len(self.edges) - 1, (len(self.gx) - 1, len(self.gy) - 1), self.sections, t, removed)
+
+    def add_to_recent(self, sample) -> None:
+        """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
+        t, removed = sample[5], sample[6]
+        block = self.p.average_time / ROLLING_BLOCKS
+        if not self.recent or t - self.recent[-1].t0 >= block:
+            self.recent.append(self.new_window(self.recent[-1].t1 if self.recent else t,
+                                               self.recent[-1].removed1 if self.recent else removed))
+        self.recent[-1].add((self.gx[0], self.gy[0]), *sample)
 
     # ---- results ----
 
-    def averaged(self):
+    def averaged(self, window: Window):
         centres = 0.5 * (self.edges[1:] + self.edges[:-1])
-        eta = np.where(self.eta_hits > 0, self.eta_sum / np.maximum(self.eta_hits, 1), np.nan)
+        eta = np.where(window.eta_hits > 0, window.eta_sum / np.maximum(window.eta_hits, 1), np.nan)
         with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.where(self.hits > 0, self.u_sum / self.hits, np.nan)
-            v = np.where(self.hits > 0, self.v_sum / self.hits, np.nan)
+            u = np.where(window.hits > 0, window.u_sum / window.hits, np.nan)
+            v = np.where(window.hits > 0, window.v_sum / window.hits, np.nan)
         # a cell counts as wet when it held, on average, a quarter of the particles it holds when full
         per_cell = (BIN / self.l0) ** 2
-        wet = self.hits >= 0.25 * per_cell * self.samples
+        wet = window.hits >= 0.25 * per_cell * window.samples
         return centres, eta, np.where(wet, u, np.nan), np.where(wet, v, np.nan)
 
     def finish(self, out_dir: Path) -> dict:
@@ -209,30 +251,36 @@ class FlumeMonitor:
         if self.outflow_log and self.outflow_log[-1][0] > 0:
             t_last = self.outflow_log[-1][0]
             out["q_out_last_window_m2s"] = self.q_out_over(max(0.0, t_last - p.steady_window), t_last)
-        if not self.samples:
-            out["averaged"] = False
+        steady = self.steady_window is not None and self.steady_window.samples > 0
+        window = self.steady_window if steady else Window.joined(list(self.recent)) if self.recent else None
+        if window is None or window.samples == 0:
+            out.update(averaged=False, steady=False)
             return out
-        t_avg = self.outflow_log[-1][0] - self.t_averaged_from
-        q_out = (self.outflow_removed_total() - self.removed_at_average_start) * self.l0**2 / max(t_avg, 1e-12)
-        x, eta, u, v = self.averaged()
+        t_avg = self.outflow_log[-1][0] - window.t0
+        q_out = (self.outflow_removed_total() - window.removed0) * self.l0**2 / max(t_avg, 1e-12)
+        x, eta, u, v = self.averaged(window)
         bed = self.geometry.bed_at(p, x)
         write_csv(out_dir / "profile.csv", ["x_cm", "surface_cm", "depth_cm"],
                   [(f"{100 * a:.1f}", f"{100 * b:.3f}", f"{100 * (b - c):.3f}") for a, b, c in zip(x, eta, bed)])
         xc, yc = 0.5 * (self.gx[1:] + self.gx[:-1]), 0.5 * (self.gy[1:] + self.gy[:-1])
         with atomic_path(out_dir / "velocity.npz") as tmp:
-            np.savez_compressed(tmp, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v, samples=self.samples)
+            np.savez_compressed(tmp, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v, samples=window.samples, steady=steady,
+                                window_s=np.array([window.t0, window.t1]))
         regime = classify(p, x, eta, xc, yc, u)
         out.update({
-            "averaged": True, "average_window_s": t_avg, "average_samples": self.samples,
+            "averaged": True, "steady": steady, "average_window_s": t_avg,
+            "average_from_s": window.t0, "average_samples": window.samples,
             "q_out_m2s": q_out, "q_out_over_q_in": q_out / self.q_in,
-            "q_sections_m2s": {name: total / self.samples for name, total in self.section_sums.items()},
+            "q_sections_m2s": {name: total / window.samples for name, total in window.section_sums.items()},
             "section_x_m": self.sections,
-            "h_out_m": self.station_sum / self.samples, "station_x_m": p.station_x,
+            "h_out_m": window.station_sum / window.samples, "station_x_m": p.station_x,
             "regime": regime,
         })
         from tmps.figures import flume_figure
 
-        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.crest, title=regime["verdict"])
+        title = regime["verdict"] if steady else (f"NOT STEADY (the run's last {t_avg:.2g} s, phase {self.phase}): "
+                                                  f"{regime['verdict']}")
+        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.crest, title=title)
         return out
 
     def outflow_removed_total(self) -> int:

@@ -152,6 +152,8 @@ def flume_value(summary: dict, key: str):
     if not summary.get("status", "").startswith("finished"):
         return None
     probes = summary["probes"]
+    if not probes.get("steady"):  # averaged over the run's last window only
+        return None
     value = probes.get("regime", {}).get(key) if key == "jet_meets_bed_x_cm" else probes.get(key)
     return float(value) if value is not None else None
 

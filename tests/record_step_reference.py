@@ -2,6 +2,7 @@
 
     python tests/record_step_reference.py OUT.npz OUT.json
     python tests/record_step_reference.py --fp64 OUT_F64.npz
+    python tests/record_step_reference.py [--fp64] --reference-settings ...   (today's code, the reference's settings)
 
 Short runs (SHORT, f32): each scene for about 100 steps through ``run_scene``; the final positions
 and velocities by particle id come from the run's own checkpoint. Long runs (LONG, f32): the dam
@@ -35,6 +36,8 @@ SHORT = {
 LONG_DAM_BREAK = ("dam_break.py", ["l0=0.005", "t_end=0.27"])
 LONG_FLUME = ("plunging.py", ["l0=0.01", "t_end=3"])
 FLUME_DEPTH_WINDOW = (2.0, 3.0)  # the station depth is averaged over this window [s]
+# what today's code needs to run what 67f43c5 ran: its tailwater controller is today's "integral" one
+REFERENCE_SETTINGS = ("controller=integral",)
 
 
 def run(scene_file, assignments, out, checkpoint_every=None):
@@ -45,11 +48,12 @@ def run(scene_file, assignments, out, checkpoint_every=None):
     return scene, run_scene(scene, out, video=False, checkpoint_every=checkpoint_every)
 
 
-def short_states(work: Path) -> dict:
+def short_states(work: Path, flume_sets=()) -> dict:
     arrays = {}
     for name, (scene_file, sets, t_end) in SHORT.items():
         out = work / name
-        _, summary = run(scene_file, sets + [f"t_end={t_end}"], out, checkpoint_every=t_end)
+        extra = list(flume_sets) if scene_file == "plunging.py" else []
+        _, summary = run(scene_file, sets + extra + [f"t_end={t_end}"], out, checkpoint_every=t_end)
         with np.load(out / "checkpoint.npz") as npz:
             order = np.argsort(npz["particle_id"])
             arrays[f"{name}_id"] = npz["particle_id"][order]
@@ -66,12 +70,13 @@ def common_figures(summary) -> dict:
             "max_speed_m_per_s": summary["max_speed_m_per_s"], "steps": summary["steps"]}
 
 
-def long_figures(work: Path) -> dict:
+def long_figures(work: Path, flume_sets=()) -> dict:
+    """``flume_sets``: more assignments for the flume, e.g. the controller the reference ran with."""
     _, dam = run(*LONG_DAM_BREAK, work / "dam_break_long")
     figures = {"dam_break": {**common_figures(dam), "front_reference_T": dam["probes"]["front_reference_T"],
                              "front_simulated_Z": dam["probes"]["front_simulated_Z"]}}
     out = work / "flume_long"
-    _, flume = run(*LONG_FLUME, out)
+    _, flume = run(LONG_FLUME[0], LONG_FLUME[1] + list(flume_sets), out)
     table = np.genfromtxt(out / "discharge.csv", delimiter=",", names=True, dtype=None, encoding=None)
     t0, t1 = FLUME_DEPTH_WINDOW
     window = (table["t_s"] >= t0) & (table["t_s"] <= t1)
@@ -83,17 +88,17 @@ def long_figures(work: Path) -> dict:
 
 
 def main(argv) -> int:
-    fp64 = argv[0] == "--fp64"
-    if fp64:
-        argv = argv[1:]
+    fp64 = "--fp64" in argv
+    flume_sets = REFERENCE_SETTINGS if "--reference-settings" in argv else ()
+    paths = [a for a in argv if not a.startswith("--")]
     from tmps import runtime
 
     runtime.init("cpu", fp64)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        np.savez_compressed(argv[0], **short_states(work))
+        np.savez_compressed(paths[0], **short_states(work, flume_sets))
         if not fp64:
-            Path(argv[1]).write_text(json.dumps(long_figures(work), indent=2) + "\n")
+            Path(paths[1]).write_text(json.dumps(long_figures(work, flume_sets), indent=2) + "\n")
     return 0
 
 

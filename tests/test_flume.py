@@ -119,3 +119,16 @@ def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_p
         assert not bool(npz["steady"]) and np.isfinite(npz["u_m_per_s"]).sum() > 100
     assert (tmp_path / "figure.png").stat().st_size > 10_000
     assert probes["regime"]["verdict"] in ("plunging jet", "undular jump", "transitional")
+
+
+@pytest.mark.parametrize("scene, target", [("plunging.py", 0.1092), ("undular.py", 0.1387)])
+def test_the_tailwater_controller_settles_within_ten_seconds_of_its_start(scene, target, tmp_path):
+    """Weir-equation start and PI steps: at l0 = 10 mm the crest froze at 10.0 s for both targets
+    (the integral rule of commit 67f43c5 took 22.1 s for 10.92 cm)."""
+    done = run_cli(SCENES / scene, "--set", "l0=0.01", "--t-end", "16", "--no-video", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    probes = json.loads((tmp_path / "summary.json").read_text())["probes"]
+    assert probes["controller_settled"] and probes["t_crest_frozen_s"] <= 12.0
+    control = np.genfromtxt(tmp_path / "control.csv", delimiter=",", names=True)
+    assert abs(control["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
+    assert np.abs(control["station_depth_m"] - target).max() <= 0.006  # no swing of a centimetre

@@ -50,14 +50,15 @@ def compare_short(got, ref, velocity_tolerance):
 def test_100_steps_in_f32_agree_with_the_rebinning_step(tmp_path):
     with np.load(DATA / "step_reference.npz") as npz:
         ref = {k: npz[k] for k in npz.files}
-    got = recorder.short_states(tmp_path)
+    got = recorder.short_states(tmp_path, recorder.REFERENCE_SETTINGS)
     spread = REFERENCE["spread"]["short_f32_velocity_m_per_s"]
     compare_short(got, ref, {name: spread[name] for name in recorder.SHORT})
 
 
 def test_100_steps_in_f64_agree_with_the_rebinning_step(tmp_path):
     out = tmp_path / "f64.npz"  # a process of its own: Taichi initialises once per process
-    done = subprocess.run([sys.executable, str(ROOT / "tests" / "record_step_reference.py"), "--fp64", str(out)],
+    done = subprocess.run([sys.executable, str(ROOT / "tests" / "record_step_reference.py"), "--fp64",
+                           "--reference-settings", str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     with np.load(DATA / "step_reference_f64.npz") as a, np.load(out) as b:
@@ -66,7 +67,7 @@ def test_100_steps_in_f64_agree_with_the_rebinning_step(tmp_path):
 
 @pytest.fixture(scope="module")
 def long_figures(tmp_path_factory):
-    return recorder.long_figures(tmp_path_factory.mktemp("long"))
+    return recorder.long_figures(tmp_path_factory.mktemp("long"), recorder.REFERENCE_SETTINGS)
 
 
 @pytest.mark.parametrize("case", ["dam_break", "flume"])

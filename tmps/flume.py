@@ -36,9 +36,12 @@ class FlumeParams(SceneParams):
     station_x: float = 1.00  # where the tailwater depth is measured [m]
     h_init: typing.Optional[float] = None  # initial still-water depth below the step [m]
     wall_height: float = 0.30  # flume side-wall height above the downstream bed [m]
-    control_start: float = 2.0  # controller starts [s]
+    controller: str = "pi"  # "pi": weir-equation start, then PI; "integral": crest += control_gain * error
+    control_start: typing.Optional[float] = None  # controller starts [s]; None: 4 s with "pi", 2 s with "integral"
     control_interval: float = 2.0  # controller period [s]
-    control_gain: float = 0.6  # crest change per metre of depth error
+    control_gain: float = 0.6  # "integral": crest change per metre of depth error
+    control_kp: float = 0.5  # "pi": crest change per metre of change of the depth error
+    control_ki: float = 0.6  # "pi": crest change per metre of depth error, each interval
     control_tolerance: float = 0.001  # |depth error| [m] that counts as settled
     control_max_time: float = 30.0  # crest freezes at the latest then [s]
     steady_window: float = 1.0  # outflow is averaged over this window [s]
@@ -79,8 +82,20 @@ class FlumeParams(SceneParams):
                     f"must be in [0, wall_height = {self.wall_height}) m")
         require(self.control_interval > 0 and self.control_gain > 0, "control_gain", self.control_gain,
                 "controller gain and interval must be > 0")
+        require(self.controller in ("pi", "integral"), "controller", self.controller, "choose pi or integral")
+        require(self.control_start is None or self.control_start >= 0, "control_start", self.control_start,
+                "must be >= 0 s (or none: 4 s with pi, 2 s with integral)")
+        require(0 <= self.control_kp <= 2 and 0 < self.control_ki <= 2, "control_ki", (self.control_kp, self.control_ki),
+                "PI gains must be in [0, 2] (kp) and (0, 2] (ki)")
         require(self.average_time > 0 and self.steady_window > 0, "average_time", self.average_time,
                 "averaging and steady windows must be > 0 s")
+
+    @property
+    def first_control(self) -> float:
+        """When the controller first acts: "pi" lets the start-up transient of the pool pass first."""
+        if self.control_start is not None:
+            return self.control_start
+        return 4.0 if self.controller == "pi" else 2.0
 
     @property
     def plate_thickness(self) -> float:
@@ -94,10 +109,27 @@ class FlumeParams(SceneParams):
         return (self.q_in**2 / self.g) ** (1.0 / 3.0)
 
     def crest_guess(self) -> float:
-        """Crest for h_out by the broad-crested weir (head 1.5 y_c over the crest), at least l0."""
+        """The starting crest for h_out, at least l0: with the "pi" controller from the weir equation
+        (``weir_head``), with "integral" from the broad-crested weir (head 1.5 y_c over the crest)."""
         if self.h_out is None:
             return self.h_weir
-        return max(self.l0, self.h_out - 1.5 * self.critical_depth())
+        head = weir_head(self.q_in, self.h_out, self.g) if self.controller == "pi" else 1.5 * self.critical_depth()
+        return max(self.l0, self.h_out - head)
+
+
+# Rehbock's form of the sharp-crested weir, q = Cd (2/3) sqrt(2 g) H^1.5 with Cd = A + B H / P (P the
+# crest height), its constant A measured in tmps's own flume (l0 = 5 mm): crests 3.66, 4.08, 6.51
+# and 6.12 cm held 10.84, 11.26, 14.00 and 13.68 cm at the station (Cd - 0.08 H / P = 0.54-0.57).
+WEIR_CD_A, WEIR_CD_B = 0.555, 0.08
+
+
+def weir_head(q: float, depth: float, g: float) -> float:
+    """The head H over the crest that passes q with the water ``depth`` deep upstream of the weir."""
+    head = 0.6 * depth
+    for _ in range(50):  # fixed point: Cd depends on H / P
+        crest = max(depth - head, 1e-6)
+        head = (q / ((WEIR_CD_A + WEIR_CD_B * head / crest) * (2.0 / 3.0) * math.sqrt(2.0 * g))) ** (2.0 / 3.0)
+    return head
 
 
 def weir_plate(p: FlumeParams, wall_thickness: float, crest: float) -> ParticleSet:

@@ -3,9 +3,13 @@ time-averaged surface profile, velocity field and discharges, and the regime ver
 
 ``FlumeMonitor`` is a probe (see probes.py) that runs through phases:
 
-- ``spin-up``: with a target tailwater depth, every ``control_interval`` the crest moves by
-  ``control_gain`` times the depth error (measured, averaged over the interval) until the error
-  stays within ``control_tolerance`` for two intervals, or ``control_max_time``; then it freezes.
+- ``spin-up``: with a target tailwater depth the crest starts where the weir equation puts it
+  (``flume.weir_head``), and every ``control_interval`` it moves by a PI step on the depth error
+  e (measured, averaged over the second half of the interval, after the pool has answered the last
+  move): kp (e - e_last) + ki e, clamped to the flume (the step form has no integral to wind up).
+  With ``controller = "integral"`` it moves by ``control_gain`` e from the broad-crested estimate.
+  It freezes once the error has stayed within ``control_tolerance`` for two intervals, or at
+  ``control_max_time``.
 - ``settling``: until the outflow over the weir, averaged over ``steady_window``, is within
   ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in).
 - ``averaging``: profile, velocity field, discharges and tailwater depth are averaged over
@@ -90,10 +94,11 @@ class FlumeMonitor:
         self.t_frozen = None if self.controlled else 0.0
         self.settled = None
         self.t_steady = self.t_averaged_from = None
-        self.next_control = p.control_start
+        self.next_control = p.first_control
         self.next_steady_check = 0.0
         self.within = 0
-        self.station_depths = []  # samples in the current control interval
+        self.last_error = None
+        self.station_depths = []  # (t, depth) samples in the current control interval
         self.control_log = []  # (t, mean depth, error, crest)
         self.outflow_log = []  # (t, particles removed through the outlet so far)
         self.displaced = 0  # fluid removed by weir rebuilds (not outflow)
@@ -154,7 +159,7 @@ class FlumeMonitor:
                   self.outflow_removed(solver))
         self.add_to_recent(sample)
         if self.phase == "spin-up":
-            self.station_depths.append(h_station)
+            self.station_depths.append((t, h_station))
             if t >= self.next_control:
                 self.control(sim, t)
         elif self.phase == "settling":
@@ -171,7 +176,11 @@ class FlumeMonitor:
 
     def control(self, sim, t):
         p = self.p
-        mean = float(np.mean(self.station_depths))
+        times = np.array([a for a, _ in self.station_depths])
+        depths = np.array([b for _, b in self.station_depths])
+        if p.controller == "pi":  # the second half of the interval: after the pool answered the last move
+            depths = depths[times >= t - 0.5 * p.control_interval]
+        mean = float(np.mean(depths))
         error = p.h_out - mean
         self.station_depths = []
         self.next_control = t + p.control_interval
@@ -181,8 +190,14 @@ class FlumeMonitor:
             self.phase, self.t_frozen, self.settled = "settling", t, self.within >= 2
             self.next_steady_check = t + p.steady_window
             return
-        crest = min(max(self.crest + p.control_gain * error, self.l0), p.wall_height - 2 * self.l0)
-        if abs(crest - self.crest) >= 0.1 * self.l0:
+        if p.controller == "pi":
+            change = p.control_ki * error + p.control_kp * (error - (self.last_error if self.last_error is not None else error))
+        else:
+            change = p.control_gain * error
+        self.last_error = error
+        crest = min(max(self.crest + change, self.l0), p.wall_height - 2 * self.l0)
+        smallest = 0.1 * self.l0 if p.controller == "integral" else min(0.1 * self.l0, 0.5 * p.control_tolerance)
+        if abs(crest - self.crest) >= smallest:
             self.move_crest(sim, crest)
 
     def move_crest(self, sim, crest):

@@ -74,6 +74,6 @@ class Diagnostics:
         ph = self.physics
         return {"max_speed_m_per_s": self.max_speed,
                 "max_courant_flow": self.max_speed * ph.dt / ph.l0,
-                "courant_acoustic": ph.c * ph.dt / ph.l0,
+                "courant_acoustic": ph.courant_acoustic,
                 "min_n_over_n0": self.min_n_ratio if math.isfinite(self.min_n_ratio) else None,
                 "max_n_over_n0": self.max_n_ratio}

@@ -40,7 +40,8 @@ class Window:
     """Sums over a window of samples of the time-averaged surface, velocity field, section
     discharges and station depth, with the outlet's count at the window's ends."""
 
-    def __init__(self, n_bins, shape, sections, t0, removed0):
+    def __init__(self, n_bins, origin, shape, sections, t0, removed0):
+        self.origin = origin  # the velocity grid's lower left corner
         self.eta_sum, self.eta_hits = np.zeros(n_bins), np.zeros(n_bins)
         self.u_sum, self.v_sum, self.hits = np.zeros(shape), np.zeros(shape), np.zeros(shape)
         self.section_sums = dict.fromkeys(sections, 0.0)
@@ -48,13 +49,13 @@ class Window:
         self.t0 = self.t1 = t0
         self.removed0 = self.removed1 = removed0
 
-    def add(self, origin, eta, xy, v, q, h_station, t, removed):
-        """One sample: ``xy``, ``v`` of the fluid; ``origin`` the velocity grid's lower left corner."""
+    def add(self, eta, xy, v, q, h_station, t, removed):
+        """One sample: ``xy``, ``v`` of the fluid."""
         seen = np.isfinite(eta)
         self.eta_sum[seen] += eta[seen]
         self.eta_hits[seen] += 1
-        i = np.floor((xy[:, 0] - origin[0]) / BIN).astype(int)
-        j = np.floor((xy[:, 1] - origin[1]) / BIN).astype(int)
+        i = np.floor((xy[:, 0] - self.origin[0]) / BIN).astype(int)
+        j = np.floor((xy[:, 1] - self.origin[1]) / BIN).astype(int)
         ok = (i >= 0) & (i < self.u_sum.shape[0]) & (j >= 0) & (j < self.u_sum.shape[1])
         np.add.at(self.u_sum, (i[ok], j[ok]), v[ok, 0])
         np.add.at(self.v_sum, (i[ok], j[ok]), v[ok, 1])
@@ -69,7 +70,7 @@ class Window:
     def joined(cls, windows):
         """One window over consecutive windows."""
         first = windows[0]
-        out = cls(len(first.eta_sum), first.u_sum.shape, first.section_sums, first.t0, first.removed0)
+        out = cls(len(first.eta_sum), first.origin, first.u_sum.shape, first.section_sums, first.t0, first.removed0)
         for w in windows:
             for name in ("eta_sum", "eta_hits", "u_sum", "v_sum", "hits", "station_sum", "samples"):
                 setattr(out, name, getattr(out, name) + getattr(w, name))
@@ -150,13 +151,13 @@ class FlumeMonitor:
         body = (kind == Kind.FLUID) & (snap["n"] >= BODY_N_RATIO * self.n0)
         eta = self.surface(x, y, body)
         h_station = self.depth_at(eta, self.p.station_x)
-        self.outflow_log.append((t, self.outflow_removed(solver)))
+        removed = self.outflow_removed(solver)
+        self.outflow_log.append((t, removed))
         q = {name: self.section_discharge(x, u, water, xs) for name, xs in self.sections.items()}
         self.series.append((t, self.phase, h_station, q["inlet"], q["below_step"], q["station"], self.crest))
 
         fluid = kind == Kind.FLUID
-        sample = (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q, h_station, t,
-                  self.outflow_removed(solver))
+        sample = (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q, h_station, t, removed)
         self.add_to_recent(sample)
         if self.phase == "spin-up":
             self.station_depths.append((t, h_station))
@@ -167,9 +168,9 @@ class FlumeMonitor:
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
                     self.phase, self.t_steady, self.t_averaged_from = "averaging", t, t
-                    self.steady_window = self.new_window(t, self.outflow_removed(solver))
+                    self.steady_window = self.new_window(t, removed)
         elif self.phase == "averaging":
-            self.steady_window.add((self.gx[0], self.gy[0]), *sample)
+            self.steady_window.add(*sample)
             if t - self.t_averaged_from >= self.p.average_time:
                 self.phase = "averaged"
                 raise StopSimulation(f"steady state averaged over {self.p.average_time:g} s", finished=True)
@@ -226,7 +227,8 @@ class FlumeMonitor:
         return (c1 - c0) * self.l0**2 / max(t1 - t0, 1e-12)
 
     def new_window(self, t, removed) -> Window:
-        return Window(len(self.edges) - 1, (len(self.gx) - 1, len(self.gy) - 1), self.sections, t, removed)
+        return Window(len(self.edges) - 1, (self.gx[0], self.gy[0]), (len(self.gx) - 1, len(self.gy) - 1), self.sections,
+                      t, removed)
 
     def add_to_recent(self, sample) -> None:
         """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
@@ -235,7 +237,7 @@ class FlumeMonitor:
         if not self.recent or t - self.recent[-1].t0 >= block:
             self.recent.append(self.new_window(self.recent[-1].t1 if self.recent else t,
                                                self.recent[-1].removed1 if self.recent else removed))
-        self.recent[-1].add((self.gx[0], self.gy[0]), *sample)
+        self.recent[-1].add(*sample)
 
     # ---- results ----
 

@@ -250,22 +250,24 @@ class NeighbourGrid:
         self.lists = NeighbourLists(self.capacity, width)
         self.growths += 1
 
+    @ti.func
+    def note_move(self, particles: ti.template(), i):
+        """Fold particle i's distance from where the lists saw it into ``moved`` (a particle that
+        moves: FLUID or INFLOW). A kernel sets ``moved`` to 0 before its loop of these."""
+        k = particles[i].kind
+        if k == FLUID or k == INFLOW:
+            ti.atomic_max(self.moved[None], (particles[i].x - self.x_ref[i]).norm())
+
     @ti.kernel
     def _largest_move(self, particles: ti.template(), n_live: ti.template()) -> float:
-        """The largest distance a particle that moves (not WALL or DUMMY) has gone since the build."""
         self.moved[None] = 0.0
         for i in range(n_live[None]):
-            k = particles[i].kind
-            if k == FLUID or k == INFLOW:
-                ti.atomic_max(self.moved[None], (particles[i].x - self.x_ref[i]).norm())
+            self.note_move(particles, i)
         return self.moved[None]
 
     def largest_move(self, state) -> float:
+        """The largest distance a particle that moves has gone since the build."""
         return self._largest_move(state.particles, state.n_live)
-
-    @ti.func
-    def moved_from_reference(self, particles: ti.template(), i):
-        return (particles[i].x - self.x_ref[i]).norm()
 
     @ti.func
     def neighbour_sum(self, lists: ti.template(), particles: ti.template(), i, term: ti.template(), init):

@@ -58,11 +58,10 @@ class SceneParams:
         require(self.fps > 0, "fps", self.fps, "frame rate must be > 0 per simulated second")
         require(self.speed_max > 0, "speed_max", self.speed_max, "colour range top must be > 0 m/s")
         require(64 <= self.frame_width <= 4096, "frame_width", self.frame_width, "must be in [64, 4096] px")
-        require(0 < self.collision_distance < 1, "collision_distance", self.collision_distance,
-                "collision distance / l0 must be in (0, 1)")
-        require(0 <= self.restitution <= 1, "restitution", self.restitution, "must be in [0, 1]")
-        require(self.time_step_guard in ("off", "adapt", "stop"), "time_step_guard", self.time_step_guard,
-                "choose off, adapt or stop")
+        # the effect records check their own parameters, also when the scene does not switch them on
+        Collision(distance=self.collision_distance, restitution=self.restitution)
+        if self.time_step_guard != "off":
+            TimeStepGuard(mode=self.time_step_guard)
 
     def effects(self, *extra) -> tuple:
         """The effects these parameters switch on, then the scene's own ``extra`` ones."""

@@ -53,7 +53,6 @@ class Solver:
     def __init__(self, scene, capacity: int = None):
         ph = scene.physics
         self.physics = ph
-        self.scene_effects = tuple(scene.effects)
         self.viscosity = scene.has(Viscosity)
         self.gravity = scene.has(Gravity)
         self.n0 = ph.n0
@@ -72,16 +71,15 @@ class Solver:
         self.state = ParticleState(capacity)
         self.particles = self.state.particles
         grid_options = {}
-        for effect in self.scene_effects:
+        for effect in scene.effects:
             grid_options.update(effect.grid_options())
         self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0, **grid_options)
         self.half_skin = 0.5 * self.grid.skin
         self.acc = ti.Vector.field(DIM, float, shape=capacity)  # per-particle sum of a stage
         self.dt_field = ti.field(float, shape=())  # the time step of the next step
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
-        self.moved = ti.field(float, shape=())  # the largest move since the lists were built
         self.fluid_count = ti.field(ti.i32, shape=())  # fluid particle-steps not yet read by the host
-        self.runtimes = [rt for rt in (e.runtime(self) for e in self.scene_effects) if rt is not None]
+        self.runtimes = [rt for rt in (e.runtime(self) for e in scene.effects) if rt is not None]
         self.on_predict = [rt for rt in self.runtimes if rt.predict_particle is not None]
         self.on_corrected = [rt for rt in self.runtimes if rt.corrected_particle is not None]
         self.on_end_of_step = [rt for rt in self.runtimes if rt.end_of_step is not None]
@@ -134,7 +132,7 @@ class Solver:
 
     def time_after_step(self) -> float:
         """During a step, after the prediction: the time this step ends at."""
-        return self.time + (float(self.dt_field[None]) if self.guard is not None else self._dt)
+        return self.time + self.dt
 
     @property
     def fluid_particle_steps(self) -> int:
@@ -185,7 +183,7 @@ class Solver:
                 if self.particles[i].kind == FLUID:
                     lap = self.grid.neighbour_sum(lists, self.particles, i, self._laplacian_term, ti.math.vec2(0.0))
                     self.acc[i] = self.nu * self.lap_coeff * lap
-        self.moved[None] = 0.0
+        self.grid.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
             kind = self.particles[i].kind
@@ -200,10 +198,8 @@ class Solver:
                 self.particles[i].x += dt * v
             for effect in ti.static(self.on_predict):
                 effect.predict_particle(i, kind, dt)
-            kind = self.particles[i].kind
-            if kind == FLUID or kind == INFLOW:
-                ti.atomic_max(self.moved[None], self.grid.moved_from_reference(self.particles, i))
-        return self.moved[None]
+            self.grid.note_move(self.particles, i)
+        return self.grid.moved[None]
 
     @ti.kernel
     def _density_and_pressure(self, lists: ti.template()):
@@ -227,7 +223,7 @@ class Solver:
                 grad = self.grid.neighbour_sum(lists, self.particles, i, self._pressure_gradient_term,
                                                ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
-        self.moved[None] = 0.0
+        self.grid.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
             kind = self.particles[i].kind
@@ -238,25 +234,24 @@ class Solver:
                 self.fluid_count[None] += 1
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
-            if kind == FLUID or kind == INFLOW:
-                ti.atomic_max(self.moved[None], self.grid.moved_from_reference(self.particles, i))
+            self.grid.note_move(self.particles, i)
         for effect in ti.static(self.on_end_of_step):
             effect.end_of_step()
-        return self.moved[None]
+        return self.grid.moved[None]
 
     def step(self) -> None:
         st = self.stages
-        if self._move > self.half_skin:
+        if not self.lists_hold():
             st.rebuild()  # lists for the Laplacian at r^n
         self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
         for hook in st.after_predict:
             hook()
-        if self._move > self.half_skin:
+        if not self.lists_hold():
             st.rebuild()  # lists at r*
         for hook in st.at_rstar:
             if hook():  # it moved particles
                 self._move = self.grid.largest_move(self.state)
-                if self._move > self.half_skin:
+                if not self.lists_hold():
                     st.rebuild()
         st.density_and_pressure(self.grid.lists)  # eqs. (10), (9): n*, P
         self._move = st.correct(self.grid.lists)  # eq. (3): grad P; u^{n+1}, r^{n+1}
@@ -310,7 +305,7 @@ class Solver:
         live = self.state.n_live[None]
         if live + count > self.state.capacity:
             raise CapacityError(f"particle capacity {self.state.capacity} exceeded ({live} live + {count} new)")
-        real = np.float64 if self.state.real == ti.f64 else np.float32
+        real = self.state.numpy_real
         self._append(np.ascontiguousarray(positions, real), np.ascontiguousarray(velocities, real), kinds,
                      self.next_id)
         ids = range(self.next_id, self.next_id + count)
@@ -345,8 +340,7 @@ class Solver:
 
     def remove_fluid_near(self, points, radius: float) -> int:
         """Remove fluid closer than ``radius`` to any of ``points`` (counted as removed in the ledger)."""
-        real = np.float64 if self.state.real == ti.f64 else np.float32
-        removed = self._vacate_fluid_near(np.ascontiguousarray(points, real), radius)
+        removed = self._vacate_fluid_near(np.ascontiguousarray(points, self.state.numpy_real), radius)
         self._move = np.inf
         return int(removed)
 

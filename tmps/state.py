@@ -20,13 +20,14 @@ class ParticleState:
         self.scratch = record.field(shape=self.capacity, layout=ti.Layout.SOA)
         self.n_live = ti.field(ti.i32, shape=())
         self.real = ti.lang.impl.current_cfg().default_fp
+        self.numpy_real = np.float64 if self.real == ti.f64 else np.float32  # the host's twin of ``real``
 
     def load(self, particles: ParticleSet) -> None:
         n = len(particles)
         if n > self.capacity:
             raise ValueError(f"{n} particles exceed the capacity {self.capacity}")
         pad = self.capacity - n
-        real = np.float64 if self.real == ti.f64 else np.float32
+        real = self.numpy_real
         self.particles.from_numpy({
             "x": np.pad(particles.positions, ((0, pad), (0, 0))).astype(real),
             "v": np.pad(particles.velocities, ((0, pad), (0, 0))).astype(real),
@@ -51,7 +52,7 @@ class ParticleState:
         """Host copies of the live particles' arrays, keyed by member name (one kernel launch);
         with ``vacant`` the slots of removed particles that wait for the next binning too, in slot order."""
         count = self.n_live[None]
-        real = np.float64 if self.real == ti.f64 else np.float32
+        real = self.numpy_real
         arrays = {"x": np.empty((count, 2), real), "v": np.empty((count, 2), real), "p": np.empty(count, real),
                   "n": np.empty(count, real), "kind": np.empty(count, np.int32), "id": np.empty(count, np.int32)}
         if count:

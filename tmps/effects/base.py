@@ -18,8 +18,8 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
   every fluid particle after u^{n+1}, r^{n+1};
 - ``end_of_step()``: ``ti.func``, once at the end of the correction kernel (runs serially).
 
-and for the run around the step: ``sync()`` (bring device-held figures to the host),
-``export_state()`` / ``import_state(data)`` (checkpoints) and ``figures()`` (summary.json).
+and for the run around the step: ``export_state()`` / ``import_state(data)`` (checkpoints) and
+``figures()`` (summary.json).
 """
 from dataclasses import asdict, dataclass
 import typing
@@ -54,9 +54,6 @@ class EffectRuntime:
     @property
     def name(self) -> str:
         return self.record.name
-
-    def sync(self) -> None:
-        pass
 
     def export_state(self) -> dict:
         return {}

@@ -9,6 +9,7 @@ import numpy as np
 from tmps.errors import require
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
+from tmps.gauges import Gauges, flat_bed
 from tmps.probes import PressureProfile
 from tmps.scene import Physics, Scene, SceneParams
 
@@ -51,7 +52,8 @@ def build(p: Params) -> Scene:
         view=bounds,
         solids=tuple(solids),
         probes=(PressureProfile(depth=p.depth, width=p.width, physics=physics,
-                                average_from=0.5 * p.t_end),),
+                                average_from=0.5 * p.t_end),
+                Gauges([0.5 * p.width], [(0.5 * p.width, 0.5 * p.depth)], physics, bed_at=flat_bed)),
     )
 
 

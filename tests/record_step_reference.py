@@ -41,7 +41,7 @@ REFERENCE_SETTINGS = ("controller=integral",)
 
 
 def run(scene_file, assignments, out, checkpoint_every=None):
-    from tmps.run import run_scene
+    from tmps.runner import run_scene
     from tmps.scene import load_scene
 
     scene = load_scene(SCENES / scene_file, assignments)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tmps.probes import ChannelProfile
-from tmps.run import run_scene
+from tmps.runner import run_scene
 from tmps.scene import load_scene
 
 from conftest import SCENES

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tmps.effects import Inflow
+from tmps import regime
 from tmps.kinds import Kind
 from tmps.scene import load_scene
 from tmps.solver import Solver
@@ -81,7 +82,7 @@ def test_short_plunging_run_is_stable_and_passes_water_over_the_weir(flume_run):
 def test_flume_names_inflow_outflow_and_viscosity():
     scene = load_scene(SCENES / "undular.py", COARSE)
     assert {"inflow", "outflow", "viscosity", "gravity"} <= set(scene.effect_names)
-    assert scene.params.h_out == pytest.approx(0.1387)
+    assert scene.params.h_out == pytest.approx(0.15) and scene.params.h_init == pytest.approx(0.18)
     assert scene.capacity > len(scene.particles)
 
 
@@ -93,6 +94,8 @@ BAD_FLUME = [
     (["--set", "h_out=0.5"], "below the side walls"),
     (["--set", "station_x=2.0"], "station_x"),
     (["--set", "h_weir=none", "--set", "h_out=none"], "give a weir crest height"),
+    (["--set", "h_out_levels=0.12,0.5"], "h_out_levels = 0.5"),
+    (["--set", "h_out_levels=0.12,deep"], "comma-separated finite numbers"),
 ]
 
 
@@ -118,17 +121,33 @@ def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_p
     with np.load(tmp_path / "velocity.npz") as npz:
         assert not bool(npz["steady"]) and np.isfinite(npz["u_m_per_s"]).sum() > 100
     assert (tmp_path / "figure.png").stat().st_size > 10_000
-    assert probes["regime"]["verdict"] in ("plunging jet", "undular jump", "transitional")
+    assert probes["regime"]["verdict"] in regime.STATES
 
 
-@pytest.mark.parametrize("scene, target", [("plunging.py", 0.1092), ("undular.py", 0.1387)])
-def test_the_tailwater_controller_settles_within_ten_seconds_of_its_start(scene, target, tmp_path):
-    """Weir-equation start and PI steps: at l0 = 10 mm the crest froze at 10.0 s for both targets
-    (the integral rule of commit 67f43c5 took 22.1 s for 10.92 cm)."""
-    done = run_cli(SCENES / scene, "--set", "l0=0.01", "--t-end", "16", "--no-video", "--out", tmp_path)
+def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
+    """Weir-equation start and PI steps, then a new target as a regime map sets it: at l0 = 10 mm
+    the crest froze 10.0 s after the start for 10.92 cm (the integral rule of commit 67f43c5 took
+    22.1 s) and 12.1 s after the step to 13.87 cm (20.1 s when the step came 1 s earlier: the pool
+    answers a move more slowly than the controller's half interval, and overshot once by 4.7 mm)."""
+    targets = (0.1092, 0.1387)
+    done = run_cli(SCENES / "undular.py", "--set", "l0=0.01", "--set", f"h_out={targets[0]}", "--set",
+                   f"h_out_levels={targets[1]}", "--set", "h_init=none", "--set", "average_time=2", "--t-end", "50",
+                   "--no-video",
+                   "--out", tmp_path)
     assert done.returncode == 0, done.stderr
     probes = json.loads((tmp_path / "summary.json").read_text())["probes"]
-    assert probes["controller_settled"] and probes["t_crest_frozen_s"] <= 12.0
+    assert probes["phase_reached"] == "averaged" and len(probes["levels"]) == 2
     control = np.genfromtxt(tmp_path / "control.csv", delimiter=",", names=True)
-    assert abs(control["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
-    assert np.abs(control["station_depth_m"] - target).max() <= 0.006  # no swing of a centimetre
+    for level, target, settle in zip(probes["levels"], targets, (12.0, 25.0)):
+        assert level["h_out_target_m"] == target
+        assert level["controller_settled"] and level["t_crest_frozen_s"] - level["t_start_s"] <= settle
+        # held through the observation, to within 0.4 l0: at l0 = 10 mm the surface is the top of
+        # particles 1 cm across (measured: 2.1 and 2.9 mm below the targets over 2 s)
+        assert abs(level["h_out_m"] - target) <= 0.004
+        mine = control[control["target_m"] == target]
+        assert abs(mine["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
+        assert abs(mine["station_depth_m"][0] - target) <= 0.010  # the weir equation's start
+        assert np.abs(mine["station_depth_m"][1:] - target).max() <= 0.006  # no swing of a centimetre
+        assert level["regime"]["windows"] == 2 and level["regime"]["verdict"] in regime.VERDICTS
+    rows = np.genfromtxt(tmp_path / "levels.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    assert len(rows) == 2 and (tmp_path / "level_01_figure.png").exists()

@@ -1,9 +1,12 @@
-"""Still tank: bed pressure and the pressure profile against rho g (H - z); no particle leaves the tank."""
+"""Still tank: bed pressure and the pressure profile against rho g (H - z); the gauge and the point
+probe; no particle leaves the tank."""
+import csv
+
 import numpy as np
 import pytest
 
 from tmps.kinds import Kind
-from tmps.run import run_scene
+from tmps.runner import run_scene
 from tmps.scene import load_scene
 
 from conftest import SCENES
@@ -45,6 +48,29 @@ def test_pressure_profile_is_linear_in_depth(still_tank):
     assert r2 > 0.99
     rho_g_h = scene.params.rho * scene.params.g * scene.params.depth
     assert np.abs(table["p_measured_Pa"] - table["p_exact_Pa"]).max() < 0.2 * rho_g_h  # the layering's bound
+
+
+def test_the_gauge_reads_the_depth_and_the_point_probe_the_hydrostatic_pressure(still_tank):
+    """The point probe at mid-depth read 890 Pa (rho g H / 2 = 981 Pa; the tank's layer means at
+    z = 9.5 and 10.5 cm read 970 and 884 Pa): held to the layer profile within 10% and to the exact
+    value within 15%."""
+    scene, summary, out = still_tank
+    p = scene.params
+    probe = summary["probes"]
+    assert probe["gauges_x_m"] == [0.5 * p.width]
+    assert abs(probe["gauge_mean_level_second_half_m"][0] - p.depth) <= 0.5 * p.l0
+    with open(out / "point_probes.csv") as f:
+        rows = list(csv.DictReader(f))
+    table = {key: np.array([float(r[key]) for r in rows]) for key in rows[0]}
+    late = table["t_s"] >= 0.5 * p.t_end
+    name = f"x{0.5 * p.width:g}_y{0.5 * p.depth:g}m"
+    measured = np.mean(table[f"p_{name}_Pa"][late])
+    assert measured == pytest.approx(p.rho * p.g * 0.5 * p.depth, rel=0.15)
+    layers = np.genfromtxt(out / "pressure.csv", delimiter=",", names=True)
+    assert measured == pytest.approx(np.interp(0.5 * p.depth, layers["z_m"], layers["p_measured_Pa"]), rel=0.1)
+    assert np.abs(table[f"u_{name}_m_per_s"][late]).max() < 0.05 and np.abs(table[f"v_{name}_m_per_s"][late]).max() < 0.05
+    assert (out / "gauges.csv").read_text().splitlines()[0] == f"t_s,level_x{0.5 * p.width:g}m_m"
+    assert (out / "gauges.png").stat().st_size > 5_000
 
 
 def test_no_particle_leaves_the_tank(still_tank):

@@ -1,4 +1,4 @@
-"""Hard cases stay numerically stable (tmps/hardcases.py, l0 = 10 mm on the CPU).
+"""Hard cases stay numerically stable (tmps/tools/hardcases.py, l0 = 10 mm on the CPU).
 
 Each case asserts: the run finishes (no blow-up: no non-finite value, no fluid faster than c or
 inside a solid, checked every 20 steps by tmps.diagnostics); no particle lost from the domain; the
@@ -10,7 +10,7 @@ there the bound holds for KE + PE + elastic energy (probes.EnergyBudget).
 """
 import pytest
 
-from tmps.hardcases import CASES, run_case
+from tmps.tools.hardcases import CASES, run_case
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

@@ -1,4 +1,4 @@
-"""The accuracy-versus-cost study in its quick mode (python -m tmps.study --quick, a few minutes):
+"""The accuracy-versus-cost study in its quick mode (python -m tmps.tools.study --quick, a few minutes):
 it runs, writes its table, plot and record, and errors fall as l0 falls.
 
 Where the answer is analytical (still tank: rho g (H - z); channel: the series solution) the error
@@ -20,7 +20,7 @@ from conftest import run_module
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    done = run_module("tmps.study", "--quick", "--out", out, timeout=900)
+    done = run_module("tmps.tools.study", "--quick", "--out", out, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     return out, json.loads((out / "study.json").read_text())
 
@@ -66,13 +66,14 @@ def test_flume_balances_its_discharge_and_costs_are_measured(study):
     assert q["errors"][1] < q["errors"][0] and q["errors"][1] < 0.05, q
     assert all(v is not None for v in record["flume"]["h_out_m"]["values"])
     costs = {c["effect"]: c for c in record["effect_costs"]["costs"]}
-    assert len(costs) == 6 and all(np.isfinite(c["cost_ms_per_step"]) for c in costs.values())
+    assert len(costs) == 8 and all(np.isfinite(c["cost_ms_per_step"]) for c in costs.values())
     assert costs["collision model"]["cost_ms_per_step"] > 0  # an extra neighbour sum per step
+    assert costs["pressure smoothing after (9)"]["cost_ms_per_step"] > 0  # and so is the smoothing
 
 
 def test_unknown_problem_is_refused_before_anything_runs(tmp_path):
     out = tmp_path / "study"
-    done = run_module("tmps.study", "--problems", "tank", "--out", out, timeout=120)
+    done = run_module("tmps.tools.study", "--problems", "tank", "--out", out, timeout=120)
     assert done.returncode == 2
     assert "--problems" in done.stderr and "still_tank" in done.stderr
     assert not out.exists()

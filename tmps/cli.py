@@ -23,6 +23,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-video", action="store_true", help="skip rendering and the MP4")
     ap.add_argument("--checkpoint-every", type=float, default=None, metavar="S",
                     help="write DIR/checkpoint.npz every S simulated seconds and at the end")
+    ap.add_argument("--vtk-every", type=float, default=None, metavar="S",
+                    help="ParaView snapshots (DIR/particles.pvd, DIR/vtk/*.vtu) every S simulated seconds")
     ap.add_argument("--resume", type=Path, default=None, metavar="FILE",
                     help="continue from a checkpoint of the same scene and parameters (--t-end may grow)")
     return ap
@@ -53,12 +55,13 @@ def main(argv=None) -> int:
         print(f"tmps: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    if args.checkpoint_every is not None and not args.checkpoint_every > 0:
-        print(f"tmps: error: --checkpoint-every {args.checkpoint_every}: must be > 0 s", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    for flag, value in (("--checkpoint-every", args.checkpoint_every), ("--vtk-every", args.vtk_every)):
+        if value is not None and not value > 0:
+            print(f"tmps: error: {flag} {value}: must be > 0 s", file=sys.stderr)
+            return EXIT_BAD_INPUT
 
     from tmps import runtime
-    from tmps.run import run_scene
+    from tmps.runner import run_scene
 
     runtime.init(args.arch, args.fp64)
     if args.arch != "cpu" and runtime.serialize_light_loops():
@@ -66,8 +69,8 @@ def main(argv=None) -> int:
               file=sys.stderr)
     out_dir = args.out if args.out is not None else Path("renders") / scene.name
     try:
-        summary = run_scene(scene, out_dir, video=not args.no_video, progress=sys.stderr.isatty(),
-                            checkpoint_every=args.checkpoint_every, resume=args.resume)
+        summary = run_scene(scene, out_dir, video=not args.no_video, progress=True,
+                            checkpoint_every=args.checkpoint_every, resume=args.resume, vtk_every=args.vtk_every)
     except InputError as exc:  # a checkpoint that does not fit
         print(f"tmps: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

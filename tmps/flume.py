@@ -15,10 +15,15 @@ import numpy as np
 
 from tmps.effects import Inflow, Outflow
 from tmps.errors import require
+from tmps.gauges import Gauges
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.hydraulics import FlumeMonitor
+from tmps.tailwater import crest_for
 from tmps.kinds import Kind
 from tmps.scene import Physics, Scene, SceneParams
+
+
+FLUME_GAUGES_X = (0.10, 0.30, 0.60)  # water-level gauges every flume has, with one at the station [m]
 
 
 @dataclass(frozen=True)
@@ -33,8 +38,11 @@ class FlumeParams(SceneParams):
     weir_thickness: typing.Optional[float] = None  # plate thickness [m], at least 3 l0; None: 4 l0
     h_weir: typing.Optional[float] = None  # fixed crest height [m]; with h_out, the controller's start
     h_out: typing.Optional[float] = None  # target tailwater depth at station_x [m]; None: fixed weir
+    h_out_levels: typing.Tuple[float, ...] = ()  # further targets, each held and observed in turn after h_out [m]
     station_x: float = 1.00  # where the tailwater depth is measured [m]
     h_init: typing.Optional[float] = None  # initial still-water depth below the step [m]
+    gauges_x: typing.Tuple[float, ...] = ()  # water-level gauges besides those at 10, 30, 60 cm and the station [m]
+    probe_points: typing.Tuple[float, ...] = ()  # point probes of u, v, P: x1,y1,x2,y2,... [m]
     wall_height: float = 0.30  # flume side-wall height above the downstream bed [m]
     controller: str = "pi"  # "pi": weir-equation start, then PI; "integral": crest += control_gain * error
     control_start: typing.Optional[float] = None  # controller starts [s]; None: 4 s with "pi", 2 s with "integral"
@@ -46,7 +54,7 @@ class FlumeParams(SceneParams):
     control_max_time: float = 30.0  # crest freezes at the latest then [s]
     steady_window: float = 1.0  # outflow is averaged over this window [s]
     steady_tolerance: float = 0.02  # steady: |q_out / q_in - 1| below this
-    average_time: float = 2.0  # averaging window after steady state [s]
+    average_time: float = 4.0  # observation after the steady state: averaged, and in regime.WINDOW pieces [s]
     t_end: float = 60.0  # hard cap [s]; the run ends earlier once averaged
     speed_max: float = 2.0
     frame_width: int = 1280
@@ -77,6 +85,18 @@ class FlumeParams(SceneParams):
             crest = self.h_weir if self.h_weir is not None else self.crest_guess()
             require(self.h_out > crest, "h_out", self.h_out,
                     f"the target depth must be above the weir crest ({crest:.4g} m)")
+        for x in self.gauges_x:
+            require(-self.upstream_length < x < self.weir_x, "gauges_x", x,
+                    f"a gauge must stand in the flume, between the inlet (-{self.upstream_length} m) and the weir "
+                    f"(weir_x = {self.weir_x} m)")
+        require(len(self.probe_points) % 2 == 0, "probe_points", self.probe_points,
+                "give x,y pairs: x1,y1,x2,y2,...")
+        require(not self.h_out_levels or self.h_out is not None, "h_out_levels", self.h_out_levels,
+                "further tailwater targets need a first one, h_out")
+        for level in self.h_out_levels:
+            require(crest_for(self, level) < level < self.wall_height, "h_out_levels", level,
+                    f"each target depth must be above its weir crest ({crest_for(self, level):.4g} m) and below "
+                    f"the side walls (wall_height = {self.wall_height} m)")
         if self.h_init is not None:
             require(0 <= self.h_init < self.wall_height, "h_init", self.h_init,
                     f"must be in [0, wall_height = {self.wall_height}) m")
@@ -109,27 +129,8 @@ class FlumeParams(SceneParams):
         return (self.q_in**2 / self.g) ** (1.0 / 3.0)
 
     def crest_guess(self) -> float:
-        """The starting crest for h_out, at least l0: with the "pi" controller from the weir equation
-        (``weir_head``), with "integral" from the broad-crested weir (head 1.5 y_c over the crest)."""
-        if self.h_out is None:
-            return self.h_weir
-        head = weir_head(self.q_in, self.h_out, self.g) if self.controller == "pi" else 1.5 * self.critical_depth()
-        return max(self.l0, self.h_out - head)
-
-
-# Rehbock's form of the sharp-crested weir, q = Cd (2/3) sqrt(2 g) H^1.5 with Cd = A + B H / P (P the
-# crest height), its constant A measured in tmps's own flume (l0 = 5 mm): crests 3.66, 4.08, 6.51
-# and 6.12 cm held 10.84, 11.26, 14.00 and 13.68 cm at the station (Cd - 0.08 H / P = 0.54-0.57).
-WEIR_CD_A, WEIR_CD_B = 0.555, 0.08
-
-
-def weir_head(q: float, depth: float, g: float) -> float:
-    """The head H over the crest that passes q with the water ``depth`` deep upstream of the weir."""
-    head = 0.6 * depth
-    for _ in range(50):  # fixed point: Cd depends on H / P
-        crest = max(depth - head, 1e-6)
-        head = (q / ((WEIR_CD_A + WEIR_CD_B * head / crest) * (2.0 / 3.0) * math.sqrt(2.0 * g))) ** (2.0 / 3.0)
-    return head
+        """The starting crest for h_out (tailwater.crest_for), or the fixed crest."""
+        return self.h_weir if self.h_out is None else crest_for(self, self.h_out)
 
 
 def weir_plate(p: FlumeParams, wall_thickness: float, crest: float) -> ParticleSet:
@@ -193,14 +194,17 @@ def build_flume(p: FlumeParams, name: str) -> Scene:
                             np.concatenate([velocities[keep], plate.velocities]),
                             np.concatenate([kinds[keep], plate.kinds]))
     effects = p.effects(inflow, Outflow(x_out=x_outlet))
-    pool = (p.weir_x * (max(h_init, p.h_out or 0.0, crest + 2 * p.critical_depth()) + 0.05)) / l0**2
+    pool = (p.weir_x * (max(h_init, p.h_out or 0.0, *p.h_out_levels, crest + 2 * p.critical_depth()) + 0.05)) / l0**2
     capacity = int(len(particles) + pool + 20 * inflow.rows) + 1000
     geometry = FlumeGeometry(bed_x0=x0, x_outlet=x_outlet, solids=solids)
     weir_box = Box(p.weir_x, -t, x_outlet, crest)
     monitor = FlumeMonitor(p, physics, inflow, geometry, crest, plate_ids=range(len(base.kinds[keep]), len(particles)),
                            plate_builder=functools.partial(weir_plate, p, t), weir_box=weir_box)
+    gauges = Gauges(sorted(set(FLUME_GAUGES_X + (p.station_x,) + tuple(p.gauges_x))),
+                    list(zip(p.probe_points[0::2], p.probe_points[1::2])), physics,
+                    bed_at=functools.partial(FlumeGeometry.bed_at, p))
     return Scene(name=name, params=p, physics=physics, effects=effects, particles=particles,
                  domain=Box(x0 - 2 * l0, -t - 2 * l0, x_outlet + 2 * l0, p.wall_height + 0.1),
-                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor,), capacity=capacity,
+                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor, gauges), capacity=capacity,
                  solids=solids + (weir_box,))
 

@@ -1,37 +1,37 @@
-"""Hydraulic measurement and control of a flume run: tailwater controller, steady-state rule,
-time-averaged surface profile, velocity field and discharges, and the regime verdict.
+"""Hydraulic measurement and control of a flume run, in three parts that ``FlumeMonitor`` (a probe,
+see probes.py) wires together: ``FlumeMeasurements`` measures each snapshot (surface, velocity
+field, section discharges, station depth, outflow); ``TailwaterController`` (tailwater.py) turns
+station depths into crest heights and ``WeirPlate`` rebuilds the plate there; the regime verdict
+(regime.py) is a post-process of the measured windows, done when the run finishes.
 
-``FlumeMonitor`` is a probe (see probes.py) that runs through phases:
+The monitor runs through phases, once per target tailwater depth (``h_out``, then each of
+``h_out_levels`` in turn, as a regime map steps its levels in one continuous run):
 
-- ``spin-up``: with a target tailwater depth the crest starts where the weir equation puts it
-  (``flume.weir_head``), and every ``control_interval`` it moves by a PI step on the depth error
-  e (measured, averaged over the second half of the interval, after the pool has answered the last
-  move): kp (e - e_last) + ki e, clamped to the flume (the step form has no integral to wind up).
-  With ``controller = "integral"`` it moves by ``control_gain`` e from the broad-crested estimate.
-  It freezes once the error has stayed within ``control_tolerance`` for two intervals, or at
-  ``control_max_time``.
+- ``spin-up``: the controller moves the crest until the station depth holds the target.
 - ``settling``: until the outflow over the weir, averaged over ``steady_window``, is within
   ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in).
-- ``averaging``: profile, velocity field, discharges and tailwater depth are averaged over
-  ``average_time``; then the run ends.
+- ``averaging`` (the observation): profile, velocity field, discharges and tailwater depth are
+  averaged over ``average_time``, and also over each regime.WINDOW of it, whose states give the
+  verdict over time. Then the next level starts, or the run ends.
 
 A run that ends before its steady state (a short ``t_end``, Ctrl-C) still writes its profile,
 velocity field and figure, averaged over its last ``average_time`` (kept as ROLLING_BLOCKS blocks),
 marked as not steady in the figure and the summary (``"steady": false``).
 """
 from collections import deque
-from dataclasses import replace
-import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from tmps import regime
 from tmps.files import atomic_path
 from tmps.kinds import Kind
 from tmps.probes import write_csv
+from tmps.regime import BIN
 from tmps.simulation import StopSimulation
+from tmps.tailwater import TailwaterController
 
-BIN = 0.01  # profile bins and velocity cells [m]
 BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this (as in probes.SurgeFront)
 ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
 
@@ -80,40 +80,22 @@ class Window:
         return out
 
 
-class FlumeMonitor:
-    interval = 0.01  # sampling period [s]
 
-    def __init__(self, p, physics, inflow, geometry, crest, plate_ids, plate_builder, weir_box):
-        self.p, self.physics, self.inflow, self.geometry = p, physics, inflow, geometry
-        self.weir_box = weir_box  # the plate's Box among the run's solids
-        self.l0 = p.l0
+
+class FlumeMeasurements:
+    """What a flume run measures on each snapshot: the surface per profile bin (the top of the
+    highest water-body particle), the station depth, section discharges and the fluid's velocities
+    for the velocity grid; and the outlet's count over time."""
+
+    def __init__(self, p, physics, inflow, geometry):
+        self.p, self.geometry, self.l0 = p, geometry, p.l0
         self.n0 = physics.n0
-        self.q_in = physics.q_in  # delivered by the inlet
-        self.crest, self.plate_ids, self.plate_builder = crest, plate_ids, plate_builder
-        self.controlled = p.h_out is not None
-        self.phase = "spin-up" if self.controlled else "settling"
-        self.t_frozen = None if self.controlled else 0.0
-        self.settled = None
-        self.t_steady = self.t_averaged_from = None
-        self.next_control = p.first_control
-        self.next_steady_check = 0.0
-        self.within = 0
-        self.last_error = None
-        self.station_depths = []  # (t, depth) samples in the current control interval
-        self.control_log = []  # (t, mean depth, error, crest)
-        self.outflow_log = []  # (t, particles removed through the outlet so far)
-        self.displaced = 0  # fluid removed by weir rebuilds (not outflow)
-        self.series = []  # (t, phase, station depth, q sections ...)
-        # averaging: the steady window, and the last blocks of the run for one that ends unsteady
         self.edges = np.arange(inflow.x_end, p.weir_x + 1e-9, BIN)
         self.gx = np.arange(-0.1, p.weir_x + 1e-9, BIN)
         self.gy = np.arange(0.0, p.wall_height + 1e-9, BIN)
         self.sections = {"inlet": inflow.x_end + 2 * p.re_over_l0 * p.l0, "below_step": 0.6 * p.station_x,
                          "station": p.station_x}
-        self.steady_window = None
-        self.recent = deque(maxlen=ROLLING_BLOCKS)
-
-    # ---- measurements on one snapshot ----
+        self.outflow_log = []  # (t, particles removed through the outlet so far)
 
     def surface(self, x, y, body):
         """Surface elevation per profile bin: the top of the highest water-body particle (NaN: dry)."""
@@ -137,88 +119,23 @@ class FlumeMonitor:
         inside = water & (np.abs(x - x_section) < half)
         return float(u[inside].sum()) * self.l0**2 / (2 * half)
 
-    def outflow_removed(self, solver) -> int:
-        return int(solver.n_removed[None]) - self.displaced
-
-    # ---- the probe ----
-
-    def sample(self, sim, snap):
-        solver, t = sim.solver, sim.solver.time
+    def measure(self, snap, t, removed):
+        """One snapshot's sample for Window.add: (eta, fluid xy, fluid v, section q, station depth, t, removed)."""
         x, y = snap["x"][:, 0].astype(float), snap["x"][:, 1].astype(float)
         u = snap["v"][:, 0].astype(float)
         kind = snap["kind"]
         water = (kind == Kind.FLUID) | (kind == Kind.INFLOW)
         body = (kind == Kind.FLUID) & (snap["n"] >= BODY_N_RATIO * self.n0)
         eta = self.surface(x, y, body)
-        h_station = self.depth_at(eta, self.p.station_x)
-        removed = self.outflow_removed(solver)
         self.outflow_log.append((t, removed))
         q = {name: self.section_discharge(x, u, water, xs) for name, xs in self.sections.items()}
-        self.series.append((t, self.phase, h_station, q["inlet"], q["below_step"], q["station"], self.crest))
-
         fluid = kind == Kind.FLUID
-        sample = (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q, h_station, t, removed)
-        self.add_to_recent(sample)
-        if self.phase == "spin-up":
-            self.station_depths.append((t, h_station))
-            if t >= self.next_control:
-                self.control(sim, t)
-        elif self.phase == "settling":
-            if t >= self.next_steady_check:
-                self.next_steady_check = t + 0.5 * self.p.steady_window
-                if self.steady(t):
-                    self.phase, self.t_steady, self.t_averaged_from = "averaging", t, t
-                    self.steady_window = self.new_window(t, removed)
-        elif self.phase == "averaging":
-            self.steady_window.add(*sample)
-            if t - self.t_averaged_from >= self.p.average_time:
-                self.phase = "averaged"
-                raise StopSimulation(f"steady state averaged over {self.p.average_time:g} s", finished=True)
+        return (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q,
+                self.depth_at(eta, self.p.station_x), t, removed)
 
-    def control(self, sim, t):
-        p = self.p
-        times = np.array([a for a, _ in self.station_depths])
-        depths = np.array([b for _, b in self.station_depths])
-        if p.controller == "pi":  # the second half of the interval: after the pool answered the last move
-            depths = depths[times >= t - 0.5 * p.control_interval]
-        mean = float(np.mean(depths))
-        error = p.h_out - mean
-        self.station_depths = []
-        self.next_control = t + p.control_interval
-        self.within = self.within + 1 if abs(error) <= p.control_tolerance else 0
-        self.control_log.append((t, mean, error, self.crest))
-        if self.within >= 2 or t >= p.control_max_time:
-            self.phase, self.t_frozen, self.settled = "settling", t, self.within >= 2
-            self.next_steady_check = t + p.steady_window
-            return
-        if p.controller == "pi":
-            change = p.control_ki * error + p.control_kp * (error - (self.last_error if self.last_error is not None else error))
-        else:
-            change = p.control_gain * error
-        self.last_error = error
-        crest = min(max(self.crest + change, self.l0), p.wall_height - 2 * self.l0)
-        smallest = 0.1 * self.l0 if p.controller == "integral" else min(0.1 * self.l0, 0.5 * p.control_tolerance)
-        if abs(crest - self.crest) >= smallest:
-            self.move_crest(sim, crest)
-
-    def move_crest(self, sim, crest):
-        """Rebuild the weir plate with its crest at ``crest``; fluid in the way is removed (ledger)."""
-        solver = sim.solver
-        moved = replace(self.weir_box, y1=crest)
-        sim.solids = [moved if box == self.weir_box else box for box in sim.solids]
-        self.weir_box = moved
-        solver.remove_walls(self.plate_ids)
-        plate = self.plate_builder(crest)
-        self.displaced += solver.remove_fluid_near(plate.positions, 0.75 * self.l0)
-        self.plate_ids = solver.append(plate.positions, plate.velocities, plate.kinds)
-        self.crest = crest
-
-    def steady(self, t) -> bool:
-        window = self.p.steady_window
-        if not self.outflow_log or t - self.t_frozen < window:
-            return False
-        q = self.q_out_over(t - window, t)
-        return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance
+    def new_window(self, t, removed) -> Window:
+        return Window(len(self.edges) - 1, (self.gx[0], self.gy[0]), (len(self.gx) - 1, len(self.gy) - 1),
+                      self.sections, t, removed)
 
     def q_out_over(self, t0, t1) -> float:
         times = np.array([a for a, _ in self.outflow_log])
@@ -226,22 +143,8 @@ class FlumeMonitor:
         c0, c1 = np.interp(t0, times, counts), np.interp(t1, times, counts)
         return (c1 - c0) * self.l0**2 / max(t1 - t0, 1e-12)
 
-    def new_window(self, t, removed) -> Window:
-        return Window(len(self.edges) - 1, (self.gx[0], self.gy[0]), (len(self.gx) - 1, len(self.gy) - 1), self.sections,
-                      t, removed)
-
-    def add_to_recent(self, sample) -> None:
-        """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
-        t, removed = sample[5], sample[6]
-        block = self.p.average_time / ROLLING_BLOCKS
-        if not self.recent or t - self.recent[-1].t0 >= block:
-            self.recent.append(self.new_window(self.recent[-1].t1 if self.recent else t,
-                                               self.recent[-1].removed1 if self.recent else removed))
-        self.recent[-1].add(*sample)
-
-    # ---- results ----
-
     def averaged(self, window: Window):
+        """Profile bin centres, mean surface, and the mean u, v on the velocity grid (NaN: dry)."""
         centres = 0.5 * (self.edges[1:] + self.edges[:-1])
         eta = np.where(window.eta_hits > 0, window.eta_sum / np.maximum(window.eta_hits, 1), np.nan)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -252,169 +155,224 @@ class FlumeMonitor:
         wet = window.hits >= 0.25 * per_cell * window.samples
         return centres, eta, np.where(wet, u, np.nan), np.where(wet, v, np.nan)
 
+    @property
+    def cell_centres(self):
+        return 0.5 * (self.gx[1:] + self.gx[:-1]), 0.5 * (self.gy[1:] + self.gy[:-1])
+
+    def regime_of(self, window: Window, q: float) -> dict:
+        x, eta, u, _ = self.averaged(window)
+        xc, yc = self.cell_centres
+        return regime.classify(self.p, q, x, eta, xc, yc, u)
+
+
+class WeirPlate:
+    """The weir plate's particles, rebuilt with a new crest; fluid in the way is removed (counted in
+    ``displaced``, apart from the outflow)."""
+
+    def __init__(self, crest, plate_ids, plate_builder, weir_box):
+        self.crest, self.plate_ids, self.plate_builder, self.weir_box = crest, plate_ids, plate_builder, weir_box
+        self.displaced = 0
+
+    def move(self, sim, crest) -> None:
+        solver = sim.solver
+        moved = replace(self.weir_box, y1=crest)
+        sim.solids = [moved if box == self.weir_box else box for box in sim.solids]
+        self.weir_box = moved
+        solver.remove_walls(self.plate_ids)
+        plate = self.plate_builder(crest)
+        self.displaced += solver.remove_fluid_near(plate.positions, 0.75 * solver.physics.l0)
+        self.plate_ids = solver.append(plate.positions, plate.velocities, plate.kinds)
+        self.crest = crest
+
+
+@dataclass
+class Level:
+    """One target tailwater depth of a run and what was measured while it held."""
+
+    target: float  # [m]; None with a fixed weir
+    t_start: float
+    t_frozen: float = None
+    settled: bool = None
+    t_steady: float = None
+    crest: float = None
+    window: Window = None  # the observation (averaging) window
+    short: list = field(default_factory=list)  # its regime.WINDOW pieces
+
+
+class FlumeMonitor:
+    interval = 0.01  # sampling period [s]
+
+    def __init__(self, p, physics, inflow, geometry, crest, plate_ids, plate_builder, weir_box):
+        self.p, self.physics = p, physics
+        self.q_in = physics.q_in  # delivered by the inlet
+        self.meter = FlumeMeasurements(p, physics, inflow, geometry)
+        self.weir = WeirPlate(crest, plate_ids, plate_builder, weir_box)
+        self.controller = TailwaterController(p, crest, p.h_out) if p.h_out is not None else None
+        self.targets = list(p.h_out_levels)  # the levels still to come
+        self.levels = [Level(target=p.h_out, t_start=0.0)]
+        self.phase = "spin-up" if self.controller is not None else "settling"
+        if self.controller is None:
+            self.levels[0].t_frozen = 0.0
+        self.next_steady_check = 0.0
+        self.series = []  # (t, phase, station depth, q sections ..., crest)
+        self.recent = deque(maxlen=ROLLING_BLOCKS)  # the run's last average_time, for a run that ends unsteady
+
+    @property
+    def level(self) -> Level:
+        return self.levels[-1]
+
+    def outflow_removed(self, solver) -> int:
+        return int(solver.n_removed[None]) - self.weir.displaced
+
+    # ---- the probe ----
+
+    def sample(self, sim, snap):
+        solver, t = sim.solver, sim.solver.time
+        sample = self.meter.measure(snap, t, self.outflow_removed(solver))
+        q, h_station = sample[3], sample[4]
+        self.series.append((t, self.phase, h_station, q["inlet"], q["below_step"], q["station"], self.weir.crest))
+        self.add_to_recent(sample)
+        level = self.level
+        if self.phase == "spin-up":
+            crest = self.controller.add(t, h_station)
+            if crest is not None:
+                self.weir.move(sim, crest)
+            if self.controller.frozen:
+                self.phase, level.t_frozen, level.settled = "settling", t, self.controller.settled
+                self.next_steady_check = t + self.p.steady_window
+        elif self.phase == "settling":
+            if t >= self.next_steady_check:
+                self.next_steady_check = t + 0.5 * self.p.steady_window
+                if self.steady(t):
+                    self.phase, level.t_steady = "averaging", t
+                    level.window = self.meter.new_window(t, sample[6])
+        elif self.phase == "averaging":
+            level.window.add(*sample)
+            if not level.short or t - level.short[-1].t0 >= regime.WINDOW:
+                level.short.append(self.meter.new_window(t, sample[6]))
+            level.short[-1].add(*sample)
+            if t - level.window.t0 >= self.p.average_time:
+                self.end_level(sim, t)
+
+    def end_level(self, sim, t) -> None:
+        self.level.crest = self.weir.crest
+        if not self.targets:
+            self.phase = "averaged"
+            raise StopSimulation(f"steady state averaged over {self.p.average_time:g} s", finished=True)
+        target = self.targets.pop(0)
+        self.levels.append(Level(target=target, t_start=t))
+        self.weir.move(sim, self.controller.retarget(target, t))
+        self.phase = "spin-up"
+
+    def steady(self, t) -> bool:
+        window = self.p.steady_window
+        if not self.meter.outflow_log or t - self.level.t_frozen < window:
+            return False
+        q = self.meter.q_out_over(t - window, t)
+        return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance
+
+    def add_to_recent(self, sample) -> None:
+        """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
+        t, removed = sample[5], sample[6]
+        block = self.p.average_time / ROLLING_BLOCKS
+        if not self.recent or t - self.recent[-1].t0 >= block:
+            self.recent.append(self.meter.new_window(self.recent[-1].t1 if self.recent else t,
+                                                     self.recent[-1].removed1 if self.recent else removed))
+        self.recent[-1].add(*sample)
+
+    # ---- results: the measured windows post-processed ----
+
+    def level_regime(self, level: Level) -> dict:
+        """The regime of a level's observation: its time-averaged field, and the verdict over its
+        short windows (the last one counts when it covers at least half a regime.WINDOW)."""
+        averaged = self.meter.regime_of(level.window, self.q_in)
+        short = [w for w in level.short if w.samples and w.t1 - w.t0 >= 0.5 * regime.WINDOW - 1.5 * self.interval]
+        states = [self.meter.regime_of(w, self.q_in)["verdict"] for w in short]
+        over_time = regime.verdict_over_windows(states, averaged)
+        return {**averaged, "averaged_verdict": averaged["verdict"], **over_time}
+
+    def level_figures(self, level: Level) -> dict:
+        w = level.window
+        removed = w.removed1 - w.removed0
+        t_avg = max(w.t1 - w.t0, 1e-12)
+        crest = level.crest if level.crest is not None else self.weir.crest  # None: the level still runs
+        return {"h_out_target_m": level.target, "h_out_m": w.station_sum / w.samples, "crest_m": crest,
+                "t_start_s": level.t_start, "t_crest_frozen_s": level.t_frozen, "controller_settled": level.settled,
+                "t_steady_s": level.t_steady, "average_from_s": w.t0, "average_window_s": w.t1 - w.t0,
+                "q_out_over_q_in": removed * self.p.l0**2 / t_avg / self.q_in}
+
     def finish(self, out_dir: Path) -> dict:
         out_dir = Path(out_dir)
-        p = self.p
-        write_csv(out_dir / "control.csv", ["t_s", "station_depth_m", "error_m", "crest_m"],
-                  [(f"{a:.3f}", f"{b:.5f}", f"{c:.5f}", f"{d:.5f}") for a, b, c, d in self.control_log])
+        p, meter, level = self.p, self.meter, self.level
+        log = self.controller.log if self.controller is not None else []
+        write_csv(out_dir / "control.csv", ["t_s", "station_depth_m", "error_m", "crest_m", "target_m"],
+                  [(f"{a:.3f}", f"{b:.5f}", f"{c:.5f}", f"{d:.5f}", f"{e:.5f}") for a, b, c, d, e in log])
         write_csv(out_dir / "discharge.csv",
                   ["t_s", "phase", "station_depth_m", "q_inlet_m2s", "q_below_step_m2s", "q_station_m2s", "crest_m"],
                   [(f"{r[0]:.3f}", r[1], f"{r[2]:.5f}", f"{r[3]:.5f}", f"{r[4]:.5f}", f"{r[5]:.5f}", f"{r[6]:.5f}")
                    for r in self.series])
-        out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.crest,
-               "controller": "target depth" if self.controlled else "fixed weir",
-               "h_out_target_m": p.h_out, "controller_settled": self.settled, "t_crest_frozen_s": self.t_frozen,
-               "t_steady_s": self.t_steady, "fluid_displaced_by_weir_moves": self.displaced}
-        if self.outflow_log and self.outflow_log[-1][0] > 0:
-            t_last = self.outflow_log[-1][0]
-            out["q_out_last_window_m2s"] = self.q_out_over(max(0.0, t_last - p.steady_window), t_last)
-        steady = self.steady_window is not None and self.steady_window.samples > 0
-        window = self.steady_window if steady else Window.joined(list(self.recent)) if self.recent else None
+        out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.weir.crest,
+               "controller": "target depth" if self.controller is not None else "fixed weir",
+               "h_out_target_m": level.target, "controller_settled": level.settled,
+               "t_crest_frozen_s": level.t_frozen, "t_steady_s": level.t_steady,
+               "fluid_displaced_by_weir_moves": self.weir.displaced}
+        if meter.outflow_log and meter.outflow_log[-1][0] > 0:
+            t_last = meter.outflow_log[-1][0]
+            out["q_out_last_window_m2s"] = meter.q_out_over(max(0.0, t_last - p.steady_window), t_last)
+        observed = [lv for lv in self.levels if lv.window is not None and lv.window.samples > 0]
+        if len(self.levels) > 1 or p.h_out_levels:
+            out["levels"] = [{**self.level_figures(lv), "regime": self.level_regime(lv)} for lv in observed]
+            self.write_levels(out_dir, out["levels"], observed)
+        steady = level.window is not None and level.window.samples > 0
+        window = level.window if steady else Window.joined(list(self.recent)) if self.recent else None
         if window is None or window.samples == 0:
             out.update(averaged=False, steady=False)
             return out
-        t_avg = self.outflow_log[-1][0] - window.t0
-        q_out = (self.outflow_removed_total() - window.removed0) * self.l0**2 / max(t_avg, 1e-12)
-        x, eta, u, v = self.averaged(window)
-        bed = self.geometry.bed_at(p, x)
+        t_avg = meter.outflow_log[-1][0] - window.t0
+        q_out = (meter.outflow_log[-1][1] - window.removed0) * p.l0**2 / max(t_avg, 1e-12)
+        x, eta, u, v = meter.averaged(window)
+        bed = meter.geometry.bed_at(p, x)
         write_csv(out_dir / "profile.csv", ["x_cm", "surface_cm", "depth_cm"],
                   [(f"{100 * a:.1f}", f"{100 * b:.3f}", f"{100 * (b - c):.3f}") for a, b, c in zip(x, eta, bed)])
-        xc, yc = 0.5 * (self.gx[1:] + self.gx[:-1]), 0.5 * (self.gy[1:] + self.gy[:-1])
+        xc, yc = meter.cell_centres
         with atomic_path(out_dir / "velocity.npz") as tmp:
             np.savez_compressed(tmp, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v, samples=window.samples, steady=steady,
                                 window_s=np.array([window.t0, window.t1]))
-        regime = classify(p, x, eta, xc, yc, u)
+        if steady:
+            verdict = self.level_regime(level)
+        else:  # no observation: the last window's average alone
+            verdict = meter.regime_of(window, self.q_in)
+            verdict.update(averaged_verdict=verdict["verdict"], windows=0)
         out.update({
             "averaged": True, "steady": steady, "average_window_s": t_avg,
             "average_from_s": window.t0, "average_samples": window.samples,
             "q_out_m2s": q_out, "q_out_over_q_in": q_out / self.q_in,
             "q_sections_m2s": {name: total / window.samples for name, total in window.section_sums.items()},
-            "section_x_m": self.sections,
+            "section_x_m": meter.sections,
             "h_out_m": window.station_sum / window.samples, "station_x_m": p.station_x,
-            "regime": regime,
+            "regime": verdict,
         })
         from tmps.figures import flume_figure
 
-        title = regime["verdict"] if steady else (f"NOT STEADY (the run's last {t_avg:.2g} s, phase {self.phase}): "
-                                                  f"{regime['verdict']}")
-        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.crest, title=title)
+        title = verdict["verdict"] if steady else (f"NOT STEADY (the run's last {t_avg:.2g} s, phase {self.phase}): "
+                                                   f"{verdict['verdict']}")
+        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.weir.crest, title=title)
         return out
 
-    def outflow_removed_total(self) -> int:
-        return self.outflow_log[-1][1]
+    def write_levels(self, out_dir: Path, rows: list, observed: list) -> None:
+        """levels.csv (one row per observed level) and a figure of each level's averaged field."""
+        from tmps.figures import flume_figure
 
-
-# The regime rule's numbers, used by the rule, the summary's keys and its text alike.
-REACH = (0.10, 0.50)  # where the layers are compared [m from the step face]
-NEAR_BED_DEPTH = 0.02  # the near-bed layer: the lowest this many metres
-UPPER_FRACTION = 1.0 / 3.0  # the upper layer: this top fraction of the depth
-JET_SPEED = 0.2  # a layer carries the jet when its mean u exceeds this times v_in
-MARGIN = 0.1  # ... and exceeds the other layer's by this times v_in
-REVERSE_BED_REACH = (0.25, 0.45)  # where the undular jump reverses the bed flow [m]
-VORTEX_REACH = (0.15, 0.35)  # where a plunging jet's vortex reverses the upper flow [m]
-ROLLER_REACH = (0.0, 0.10)  # where the roller by the step turns the flow over the depth [m]
-ROLLER_SPEED = 0.05  # u must exceed +this and fall below -this in one column there [m/s]
-JET_SEARCH = (0.0, 0.6)  # where the near-bed speed peak (the jet meeting the bed) is sought [m]
-CREST_PROMINENCE = 0.003  # a surface crest stands at least this above its surroundings [m]
-
-
-def _cm(reach) -> str:
-    return f"x{100 * reach[0]:g}_{100 * reach[1]:g}cm"
-
-
-def classify(p, x, eta, xc, yc, u) -> dict:
-    """Which flow formed below the step, from the time-averaged field (numbers kept beside the verdict).
-
-    ``x``, ``eta``: profile bin centres and surface elevation; ``xc``, ``yc``: cell centres of the
-    velocity grid, ``u[i, j]`` its x-velocity (NaN where dry). Plunging jet: the main flow runs along
-    the bed downstream of the step (near-bed u > JET_SPEED v_in) and faster than the upper layer by
-    MARGIN v_in. Undular jump: the main flow rides the surface by the same measures, with reverse
-    flow on the bed over REVERSE_BED_REACH. Anything else is transitional.
-    """
-    v_in = p.v_in
-    near_cells = max(1, int(round(NEAR_BED_DEPTH / (yc[1] - yc[0])))) if len(yc) > 1 else 1
-    near_bed = np.array([_mean_finite(col[:near_cells]) for col in u])
-    depth = np.interp(xc, x, np.nan_to_num(eta, nan=0.0))  # surface elevation over the cell columns
-    upper = np.array([_mean_finite(col[(yc > (1.0 - UPPER_FRACTION) * d) & (yc < d)]) for col, d in zip(u, depth)])
-
-    def over(values, reach):
-        return values[(xc >= reach[0]) & (xc <= reach[1])]
-
-    bed_flow, top_flow = over(near_bed, REACH), over(upper, REACH)
-    bed_u, top_u = _mean_finite(bed_flow), _mean_finite(top_flow)
-    jet_on_bed_fraction = float(np.mean(bed_flow > JET_SPEED * v_in)) if len(bed_flow) else 0.0
-    surface_jet_fraction = float(np.mean(top_flow > JET_SPEED * v_in)) if len(top_flow) else 0.0
-    reverse_above = _min_finite(over(upper, VORTEX_REACH))
-    reverse_bed = _min_finite(over(near_bed, REVERSE_BED_REACH))
-    near_step = [col for col, xv in zip(u, xc) if ROLLER_REACH[0] <= xv <= ROLLER_REACH[1]]
-    roller = bool(any(np.nanmax(c) > ROLLER_SPEED and np.nanmin(c) < -ROLLER_SPEED
-                      for c in near_step if np.isfinite(c).any()))
-    crests = surface_crests(x, eta, p)
-    after = (xc >= JET_SEARCH[0]) & (xc <= JET_SEARCH[1]) & np.isfinite(near_bed)
-    jet_x = float(xc[after][np.argmax(near_bed[after])]) if after.any() else None
-    flat = eta[(x >= 0.3) & (x <= p.station_x) & np.isfinite(eta)]
-    margin = MARGIN * v_in
-    plunging = bed_u > JET_SPEED * v_in and bed_u > top_u + margin
-    undular = (top_u > JET_SPEED * v_in and top_u > bed_u + margin and reverse_bed is not None and reverse_bed < 0)
-    verdict = "plunging jet" if plunging else "undular jump" if undular else "transitional"
-    reach, bed_cm = _cm(REACH), f"{100 * NEAR_BED_DEPTH:g} cm"
-    third = abs(UPPER_FRACTION - 1.0 / 3.0) < 1e-12
-    upper_key, upper_name = ("upper_third", "top third of the depth") if third else (
-        f"upper_{UPPER_FRACTION:g}", f"top {UPPER_FRACTION:g} of the depth")
-    return {
-        "verdict": verdict,
-        f"mean_near_bed_u_{reach}_m_per_s": bed_u,
-        f"mean_{upper_key}_u_{reach}_m_per_s": top_u,
-        f"near_bed_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": jet_on_bed_fraction,
-        f"{upper_key}_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": surface_jet_fraction,
-        f"min_upper_layer_u_{_cm(VORTEX_REACH)}_m_per_s": reverse_above,
-        f"min_near_bed_u_{_cm(REVERSE_BED_REACH)}_m_per_s": reverse_bed,
-        f"roller_{_cm(ROLLER_REACH)}": roller,
-        "jet_meets_bed_x_cm": None if jet_x is None else 100 * jet_x,
-        "surface_crests_x_cm": [100 * c for c in crests],
-        "surface_crest_count": len(crests),
-        "surface_range_x30cm_to_station_cm": float(100 * (flat.max() - flat.min())) if len(flat) else None,
-        "rule": f"over x = {100 * REACH[0]:g}-{100 * REACH[1]:g} cm, near bed = lowest {bed_cm}, upper = "
-                f"{upper_name}. plunging: mean near-bed u > {JET_SPEED:g} v_in and above the upper layer's by "
-                f"{MARGIN:g} v_in; undular: mean upper u > {JET_SPEED:g} v_in and above the near-bed one by "
-                f"{MARGIN:g} v_in, with reverse flow on the bed at x = {100 * REVERSE_BED_REACH[0]:g}-"
-                f"{100 * REVERSE_BED_REACH[1]:g} cm; else transitional",
-    }
-
-
-def surface_crests(x, eta, p, prominence=CREST_PROMINENCE):
-    """Crests of the averaged surface from x = 5 cm to the station: local maxima (of the surface
-    smoothed over 3 cm) whose prominence, the height above the higher of the lowest points between
-    them and the next higher surface on either side, is at least ``prominence``."""
-    sel = (x >= 0.05) & (x <= p.station_x) & np.isfinite(eta)
-    xs, es = x[sel], eta[sel]
-    if len(es) < 5:
-        return []
-    smooth = np.convolve(es, np.ones(3) / 3, mode="valid")
-    xs = xs[1:-1]
-    crests = []
-    for k in range(1, len(smooth) - 1):
-        if not (smooth[k] >= smooth[k - 1] and smooth[k] > smooth[k + 1]):
-            continue
-        left = smooth[:k][::-1]
-        right = smooth[k + 1:]
-        bases = []
-        for side in (left, right):
-            higher = np.flatnonzero(side > smooth[k])
-            stretch = side[: higher[0]] if len(higher) else side
-            bases.append(stretch.min())
-        if smooth[k] - max(bases) >= prominence:
-            crests.append(float(xs[k]))
-    return crests
-
-
-def _min_finite(values):
-    values = np.asarray(values, float)
-    values = values[np.isfinite(values)]
-    return float(values.min()) if len(values) else None
-
-
-def _mean_finite(values):
-    values = np.asarray(values, float)
-    values = values[np.isfinite(values)]
-    return float(values.mean()) if len(values) else math.nan
+        states = regime.STATES
+        write_csv(out_dir / "levels.csv",
+                  ["target_m", "h_out_m", "crest_m", "t_start_s", "t_frozen_s", "average_from_s", "verdict",
+                   "averaged_verdict", "windows"] + [f"fraction_{s.replace(' ', '_')}" for s in states],
+                  [[f"{r['h_out_target_m']:.4f}", f"{r['h_out_m']:.4f}", f"{r['crest_m']:.4f}", f"{r['t_start_s']:.2f}",
+                    f"{r['t_crest_frozen_s']:.2f}", f"{r['average_from_s']:.2f}", r["regime"]["verdict"],
+                    r["regime"]["averaged_verdict"], r["regime"]["windows"]]
+                   + [f"{r['regime']['window_fractions'][s]:.3f}" for s in states] for r in rows])
+        for k, (row, lv) in enumerate(zip(rows, observed)):
+            x, eta, u, v = self.meter.averaged(lv.window)
+            xc, yc = self.meter.cell_centres
+            flume_figure(out_dir / f"level_{k:02d}_figure.png", replace(self.p, h_out=lv.target), x, eta, xc, yc, u, v,
+                         row["crest_m"], title=f"level {k}: {row['regime']['verdict']} at {100 * row['h_out_m']:.2f} cm")

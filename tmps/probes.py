@@ -126,6 +126,8 @@ class SurgeFront:
     """
 
     reference_file = "dam_break_front_koshizuka_oka_1996.csv"
+    mps_file = "dam_break_front_koshizuka_oka_1996_mps.csv"  # their own MPS computation of the same case
+    mps_T_max = 2.72  # the computation's last point is T = 2.75: compared at the experiment's times up to here
     body_n_ratio = 0.5
 
     def __init__(self, column_width, g, l0, n0, interval=0.002):
@@ -150,6 +152,16 @@ class SurgeFront:
         sim = np.interp(ref[:, 0], self.T, getattr(self, which))
         return ref, sim, (sim - ref[:, 1]) / ref[:, 1]
 
+    def compare_with_mps(self):
+        """At the experiment's times after 0 and up to mps_T_max that the run reached: the simulated Z and
+        Koshizuka & Oka's MPS Z (interpolated), and the relative difference."""
+        times = load_reference(self.reference_file)[:, 0]
+        times = times[(times > 0) & (times <= self.mps_T_max) & (times <= (self.T[-1] if self.T else -1))]
+        mps = load_reference(self.mps_file)
+        z_mps = np.interp(times, mps[:, 0], mps[:, 1])
+        sim = np.interp(times, self.T, self.Z)
+        return times, sim, z_mps, sim / z_mps - 1.0
+
     def finish(self, out_dir: Path) -> dict:
         write_csv(out_dir / "front.csv", ["T", "Z", "Z_leading"],
                   [(f"{a:.5f}", f"{b:.5f}", f"{c:.5f}") for a, b, c in zip(self.T, self.Z, self.Z_leading)])
@@ -163,6 +175,11 @@ class SurgeFront:
                         "front_simulated_Z": sim.tolist(), "front_max_abs_rel_error": float(np.abs(err).max()),
                         "front_leading_particle_Z": lead.tolist(),
                         "front_leading_particle_max_abs_rel_error": float(np.abs(lead_err).max())})
+        times, _, z_mps, vs_mps = self.compare_with_mps()
+        if len(times):
+            out.update({"front_mps_T": times.tolist(), "front_mps_Z": z_mps.tolist(),
+                        "front_rel_difference_to_mps": vs_mps.tolist(),
+                        "front_max_abs_rel_difference_to_mps": float(np.abs(vs_mps).max())})
         return out
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import Collision, Effect, Gravity, TimeStepGuard, Viscosity
+from tmps.effects import Collision, Effect, Gravity, PressureSmoothing, TimeStepGuard, Viscosity
 from tmps.errors import InputError, require
 from tmps.geometry import Box, ParticleSet, dummy_layers_for
 from tmps.weights import lattice_constants
@@ -41,6 +41,9 @@ class SceneParams:
     collision_distance: float = 0.5  # collision distance / l0
     restitution: float = 0.2  # collision restitution coefficient
     time_step_guard: str = "off"  # Effect.TIME_STEP_GUARD: "off", "adapt" (dt within [dt/100, dt]) or "stop"
+    pressure_smoothing: bool = False  # PressureSmoothing: P blended with its neighbourhood's mean after (9)
+    smoothing_alpha: float = 1.0  # its blend, in (0, 1]
+    smoothing_self_weight: float = 1.0  # its own particle's weight, in mean lattice neighbours
 
     def __post_init__(self):
         require(self.l0 > 0, "l0", self.l0, "particle spacing must be > 0 m")
@@ -62,6 +65,10 @@ class SceneParams:
         Collision(distance=self.collision_distance, restitution=self.restitution)
         if self.time_step_guard != "off":
             TimeStepGuard(mode=self.time_step_guard)
+        self.smoothing()
+
+    def smoothing(self) -> PressureSmoothing:
+        return PressureSmoothing(alpha=self.smoothing_alpha, self_weight=self.smoothing_self_weight)
 
     def effects(self, *extra) -> tuple:
         """The effects these parameters switch on, then the scene's own ``extra`` ones."""
@@ -72,6 +79,8 @@ class SceneParams:
             named.append(Collision(distance=self.collision_distance, restitution=self.restitution))
         if self.time_step_guard != "off":
             named.append(TimeStepGuard(mode=self.time_step_guard))
+        if self.pressure_smoothing:
+            named.append(self.smoothing())
         return tuple(named) + tuple(extra)
 
 
@@ -167,6 +176,13 @@ def _parse_value(name: str, text: str, kind):
         if text.strip().lower() in ("none", "null", ""):
             return None
         kind = next(a for a in origin_args if a is not type(None))
+    if typing.get_origin(kind) is tuple:  # a list of numbers: "0.1,0.2" (empty: none)
+        item = typing.get_args(kind)[0]
+        parts = [t for t in text.split(",") if t.strip()]
+        try:
+            return tuple(_parse_value(name, t, item) for t in parts)
+        except InputError:
+            raise InputError(f"--set {name}={text}: expected comma-separated finite numbers") from None
     try:
         if kind is bool:
             low = text.strip().lower()

@@ -2,7 +2,7 @@
 
 One step, as ``step`` reads:
   1. u* = u^n + dt (nu <lap u> + g),  r* = r^n + dt u*          eq. (2) explicit part, (4)
-  2. at r*: number density n* (10); pressure P (9)
+  2. at r*: number density n* (10); pressure P (9); the effects' hooks after it (smoothing)
   3. <grad P> (3)
   4. u^{n+1} = u* - dt / rho0 <grad P>,  r^{n+1} = r* + dt (u^{n+1} - u*)
 
@@ -13,7 +13,7 @@ so the host decides without another launch.
 
 The effects a scene names (tmps/effects) plug in at named points: per-particle functions inside
 the prediction kernel (inflow, outflow) and the correction kernel (time-step guard), host code after
-the prediction (new inflow), kernels at r* (collision), and a serial tail at the end of the
+the prediction (new inflow), kernels at r* (collision) and after the pressure (smoothing), and a serial tail at the end of the
 correction (the guard's next dt). Effects the scene does not name are neither built, compiled nor
 launched. The time step lives in a field (``dt_field``) that every kernel reads, so a guard can set
 it on the device. The body force is (g_x, -g).
@@ -88,7 +88,8 @@ class Solver:
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
             correct=self._correct, after_predict=[rt.after_predict for rt in self.runtimes if rt.after_predict is not None],
-            at_rstar=[rt.at_rstar for rt in self.runtimes if rt.at_rstar is not None])
+            at_rstar=[rt.at_rstar for rt in self.runtimes if rt.at_rstar is not None],
+            after_pressure=[rt.after_pressure for rt in self.runtimes if rt.after_pressure is not None])
 
         self.state.load(scene.particles)
         self._time = 0.0
@@ -254,6 +255,8 @@ class Solver:
                 if not self.lists_hold():
                     st.rebuild()
         st.density_and_pressure(self.grid.lists)  # eqs. (10), (9): n*, P
+        for hook in st.after_pressure:
+            hook()
         self._move = st.correct(self.grid.lists)  # eq. (3): grad P; u^{n+1}, r^{n+1}
         if self.guard is None:
             self._time += self._dt
@@ -277,6 +280,8 @@ class Solver:
         st.after_predict = [times.wrap(f"{rt.name} after the prediction", rt.after_predict)
                             for rt in self.runtimes if rt.after_predict is not None]
         st.at_rstar = [times.wrap(f"{rt.name} at r*", rt.at_rstar) for rt in self.runtimes if rt.at_rstar is not None]
+        st.after_pressure = [times.wrap(f"{rt.name} after the pressure", rt.after_pressure)
+                             for rt in self.runtimes if rt.after_pressure is not None]
         return times
 
     def lists_hold(self) -> bool:

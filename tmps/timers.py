@@ -1,5 +1,5 @@
 """Stage timers (as warp's ScopedTimer): the wall time of each stage of the step, for
-``python -m tmps.bench --profile``. Off by default: a solver's stages are then its kernels as they are."""
+``python -m tmps.tools.bench --profile``. Off by default: a solver's stages are then its kernels as they are."""
 from collections import defaultdict
 import time
 

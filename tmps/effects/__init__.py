@@ -9,7 +9,8 @@ from tmps.effects.core import Gravity, Viscosity
 from tmps.effects.inflow import Inflow
 from tmps.effects.outflow import Outflow
 from tmps.effects.periodic import Periodic
+from tmps.effects.pressure_smoothing import PressureSmoothing
 from tmps.effects.time_step_guard import TimeStepGuard
 
 __all__ = ["Effect", "EffectRuntime", "Collision", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
-           "TimeStepGuard"]
+           "PressureSmoothing", "TimeStepGuard"]

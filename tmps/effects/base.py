@@ -14,6 +14,8 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
 - ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow);
 - ``at_rstar()``: host code launching the effect's kernels at r*, after the neighbour lists are
   known to hold and before number density; returns True if it moved particles;
+- ``after_pressure()``: host code launching the effect's kernels after number density and
+  pressure (10), (9), before the pressure gradient (3) (e.g. a pressure smoothing);
 - ``corrected_particle(i, pressure_acceleration)``: ``ti.func``, inside the correction kernel, for
   every fluid particle after u^{n+1}, r^{n+1};
 - ``end_of_step()``: ``ti.func``, once at the end of the correction kernel (runs serially).
@@ -45,6 +47,7 @@ class EffectRuntime:
     predict_particle = None
     after_predict = None
     at_rstar = None
+    after_pressure = None
     corrected_particle = None
     end_of_step = None
 

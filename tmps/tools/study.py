@@ -1,7 +1,7 @@
 """Accuracy against cost: sweep the settings that trade one for the other on problems with known
 answers, and write a table and a plot.
 
-    python -m tmps.study [--quick] [--out renders/study] [--problems still_tank,dam_break,channel,flume]
+    python -m tmps.tools.study [--quick] [--out renders/study] [--problems still_tank,dam_break,channel,flume]
                          [--no-costs]
 
 Knobs: particle spacing l0 (levels each half the last, Δt scaled with l0 so that the acoustic
@@ -123,6 +123,8 @@ def plan(problems, quick: bool) -> list:
         if not quick:
             points.append(Point(name, "effects", "time-step guard",
                                 base + (f"dt={pr.dt:g}", "time_step_guard=adapt")))
+            points.append(Point(name, "effects", "pressure smoothing",
+                                base + (f"dt={pr.dt:g}", "pressure_smoothing=true")))
     return points
 
 
@@ -152,7 +154,8 @@ def flume_value(summary: dict, key: str):
     if not summary.get("status", "").startswith("finished"):
         return None
     probes = summary["probes"]
-    if not probes.get("steady"):  # averaged over the run's last window only
+    if not probes.get("steady", probes.get("averaged")):  # averaged over the run's last window only (older
+        # summaries, written only once steady, have no "steady" key)
         return None
     value = probes.get("regime", {}).get(key) if key == "jet_meets_bed_x_cm" else probes.get(key)
     return float(value) if value is not None else None
@@ -363,9 +366,9 @@ def markdown(by_problem: dict, flume: dict, costs: dict, machine: str, command: 
                                   for (a, b), d in zip(zip(levels, levels[1:]), changes)) + "."]
         lines.append("")
     if costs:
-        from tmps.effect_costs import table
+        from tmps.tools.effect_costs import table
 
-        lines += ["## The cost of each effect", "", "Measured with `python -m tmps.effect_costs "
+        lines += ["## The cost of each effect", "", "Measured with `python -m tmps.tools.effect_costs "
                   f"--l0 {costs['l0']} --steps {costs['steps_timed']} --rounds {costs['rounds']}` "
                   "(the study runs it).", "", table(costs), ""]
     return "\n".join(lines), orders
@@ -411,6 +414,9 @@ def plot(by_problem: dict, flume: dict, path: Path) -> None:
         front = cheapest(rows)
         ax.plot([r["wall_s"] for r in front], [r["error"] for r in front], "k*", ms=12, mfc="none",
                 label="cheapest for its error" + (" (largest of the three)" if name == "flume" else ""))
+        if not ax.has_data():  # nothing measured to plot (every point failed)
+            ax.set_title(PROBLEMS[name].title + ": no finished point", fontsize=10)
+            continue
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())  # decades only on time; errors keep their minor labels
@@ -442,7 +448,7 @@ def machine_description() -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmps.study", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m tmps.tools.study", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a few coarse points (minutes), for the test")
     ap.add_argument("--out", type=Path, default=Path("renders/study"))
     ap.add_argument("--problems", default=",".join(PROBLEMS), help=f"comma-separated, of {', '.join(PROBLEMS)}")
@@ -455,19 +461,19 @@ def main(argv=None) -> int:
     problems = [p.strip() for p in args.problems.split(",") if p.strip()]
     unknown = [p for p in problems if p not in PROBLEMS]
     if unknown or not problems:
-        print(f"tmps.study: error: --problems {args.problems!r}: choose from {', '.join(PROBLEMS)}", file=sys.stderr)
+        print(f"tmps.tools.study: error: --problems {args.problems!r}: choose from {', '.join(PROBLEMS)}", file=sys.stderr)
         return 2
-    command = "python -m tmps.study" + (" --quick" if args.quick else "") + \
+    command = "python -m tmps.tools.study" + (" --quick" if args.quick else "") + \
         ("" if problems == list(PROBLEMS) else f" --problems {','.join(problems)}") + (" --no-costs" if args.no_costs else "")
     points = plan(problems, args.quick)
-    print(f"tmps.study: {len(points)} runs{'' if args.no_costs else ' and the effect costs'}; results in {args.out}/")
+    print(f"tmps.tools.study: {len(points)} runs{'' if args.no_costs else ' and the effect costs'}; results in {args.out}/")
     t0 = time.perf_counter()
     costs_path = args.out / "effect_costs.json"
     for point in points:
         if (args.report or args.resume) and load_point(point, args.out):
             continue
         if args.report:
-            print(f"tmps.study: error: --report: {args.out}/runs has no run of {point.problem} {point.label}",
+            print(f"tmps.tools.study: error: --report: {args.out}/runs has no run of {point.problem} {point.label}",
                   file=sys.stderr)
             return 2
         run_point(point, args.out, args.arch)
@@ -476,10 +482,10 @@ def main(argv=None) -> int:
         if (args.report or args.resume) and costs_path.exists():
             costs = json.loads(costs_path.read_text())
         elif args.report:
-            print(f"tmps.study: error: --report: {costs_path} is missing (or add --no-costs)", file=sys.stderr)
+            print(f"tmps.tools.study: error: --report: {costs_path} is missing (or add --no-costs)", file=sys.stderr)
             return 2
         else:
-            from tmps.effect_costs import measure_all
+            from tmps.tools.effect_costs import measure_all
 
             costs = measure_all(0.01, 300, 20, 1, args.arch) if args.quick else \
                 measure_all(0.005, 2000, 100, 3, args.arch)

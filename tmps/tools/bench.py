@@ -1,6 +1,6 @@
 """Benchmark: the dam break at three particle spacings, each about 4 times the particles of the last.
 
-    python -m tmps.bench [--arch cpu] [--fp64] [--l0 0.002 0.001 0.0005] [--headline 0.002]
+    python -m tmps.tools.bench [--arch cpu] [--fp64] [--l0 0.002 0.001 0.0005] [--headline 0.002]
                          [--warmup-time 0.1] [--steps 200] [--repeats 3] [--profile]
 
 Each size runs in a fresh process: the scene at that l0 with the time step scaled as the
@@ -32,7 +32,7 @@ def measure(args) -> dict:
     import taichi as ti
 
     from tmps import runtime
-    from tmps.run import Assembly
+    from tmps.runner import Assembly
     from tmps.scene import load_scene
     import tempfile
     from dataclasses import replace
@@ -77,7 +77,7 @@ def measure(args) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmps.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m tmps.tools.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--arch", choices=["cpu", "cuda", "vulkan"], default="cpu")
     ap.add_argument("--fp64", action="store_true")
     ap.add_argument("--scene", type=Path, default=SCENES_DIR / "dam_break.py")
@@ -102,7 +102,7 @@ def main(argv=None) -> int:
         args.l0 = sorted(set(args.l0) | {args.headline}, reverse=True)
     rows = []
     for l0 in args.l0:
-        cmd = [sys.executable, "-m", "tmps.bench", "--one", "--arch", args.arch, "--scene", str(args.scene),
+        cmd = [sys.executable, "-m", "tmps.tools.bench", "--one", "--arch", args.arch, "--scene", str(args.scene),
                "--l0", str(l0), "--warmup-time", str(args.warmup_time), "--steps", str(args.steps),
                "--repeats", str(args.repeats)] + (["--fp64"] if args.fp64 else []) + \
               (["--profile"] if args.profile and l0 == args.headline else [])

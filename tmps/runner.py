@@ -11,6 +11,7 @@ from tmps.files import atomic_path
 from tmps.render import Renderer, VideoWriter
 from tmps.simulation import Simulation, StepInterval, TimeInterval
 from tmps.solver import Solver
+from tmps.vtk import VtkWriter
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -20,29 +21,38 @@ def write_json(path: Path, data: dict) -> None:
 
 
 class Progress:
-    """One self-overwriting line on a terminal: simulated time, steps per second, time left."""
+    """Simulated time, steps per second, time left and the phase of a probe that has one (the
+    flume's spin-up, settling, averaging): on a terminal one self-overwriting line, else (a log, a
+    notebook) one line every ``LOG_EVERY`` seconds of wall time, so that a long run is never silent."""
 
-    def __init__(self, stream=sys.stderr):
-        self.stream = stream
+    LOG_EVERY = 30.0
+
+    def __init__(self, stream=sys.stderr, terminal: bool = True, probes=()):
+        self.stream, self.terminal = stream, terminal
+        self.every = 0.5 if terminal else self.LOG_EVERY
+        self.phased = [p for p in probes if hasattr(p, "phase")]
         self.t0 = time.perf_counter()
-        self.last = 0.0
+        self.last = self.t0 if not terminal else 0.0
         self.first_step = None
 
     def __call__(self, sim):
         now = time.perf_counter()
-        if now - self.last < 0.5 and not sim.done():
-            return
-        self.last = now
         if self.first_step is None:
             self.first_step = sim.solver.steps
+        if now - self.last < self.every and not (self.terminal and sim.done()):
+            return
+        self.last = now
         rate = (sim.solver.steps - self.first_step) / max(now - self.t0, 1e-9)
         left = (sim.total_steps - sim.solver.steps) / rate if rate > 0 else float("nan")
-        self.stream.write(f"\r t = {sim.solver.time:8.4f} / {sim.t_end:.4f} s | {rate:7.0f} steps/s | "
-                          f"{left:6.0f} s left ")
+        phase = "".join(f" | {p.phase}" for p in self.phased)
+        line = (f" t = {sim.solver.time:8.4f} / {sim.t_end:.4f} s | {rate:7.0f} steps/s | at most {left:6.0f} s left"
+                f"{phase} ")
+        self.stream.write(f"\r{line}" if self.terminal else f"{line.strip()}\n")
         self.stream.flush()
 
     def close(self):
-        self.stream.write("\n")
+        if self.terminal:
+            self.stream.write("\n")
 
 
 class Snapshots:
@@ -59,9 +69,10 @@ class Snapshots:
 
 class Assembly:
     """A scene's solver and simulation loop with the callbacks a run has: diagnostics, the time-step
-    guard's verdict (with a TimeStepGuard effect), the probes and, with ``video``, the frames."""
+    guard's verdict (with a TimeStepGuard effect), the probes, with ``vtk_every`` the ParaView
+    snapshots and with ``video`` the frames."""
 
-    def __init__(self, scene, out_dir: Path, video: bool = True, restored=None):
+    def __init__(self, scene, out_dir: Path, video: bool = True, restored=None, vtk_every: float = None):
         p = scene.params
         self.renderer = Renderer(scene.view, p.frame_width, p.l0, p.speed_max) if video else None  # fields first
         self.solver = solver = Solver(scene)
@@ -76,6 +87,11 @@ class Assembly:
         for k, probe in enumerate(scene.probes):
             sim.add(f"probe {k}", TimeInterval(probe.interval),
                     lambda s, probe=probe: probe.sample(s, snapshots.get(s.solver.steps)))
+        self.vtk = None
+        if vtk_every:
+            self.vtk = VtkWriter(out_dir, vtk_every)
+            self.vtk.initialize()
+            sim.add("vtk", TimeInterval(vtk_every), lambda s: self.vtk(s, snapshots.get(s.solver.steps)))
         self.writer, self.last_frame = None, None
         if self.renderer is not None:
             self.writer = VideoWriter(Path(out_dir) / f"{scene.name}.mp4", p.fps)
@@ -87,10 +103,11 @@ class Assembly:
 
 
 def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, checkpoint_every: float = None,
-              resume: Path = None) -> dict:
+              resume: Path = None, progress_stream=sys.stderr, on_finish=None, vtk_every: float = None) -> dict:
     """Run ``scene`` to its t_end, writing video, probe files and summary.json into ``out_dir``.
 
-    ``checkpoint_every`` (simulated seconds) writes ``checkpoint.npz`` on that schedule and at the
+    ``on_finish(solver)``, if given, sees the solver after the last step (the API copies the
+    particles there). ``checkpoint_every`` (simulated seconds) writes ``checkpoint.npz`` on that schedule and at the
     end; ``resume`` continues from a checkpoint of the same scene and parameters. A run that blows
     up writes the last state that passed the checks as ``last_good.npz``.
     """
@@ -101,7 +118,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         restored = checkpoint.load(resume, scene, precision)  # before anything is written
         scene = replace(scene, probes=restored[1]["probes"])
     out_dir.mkdir(parents=True, exist_ok=True)
-    run = Assembly(scene, out_dir, video, restored[1] if restored else None)
+    run = Assembly(scene, out_dir, video, restored[1] if restored else None, vtk_every=vtk_every)
     solver, sim, diagnostics, writer = run.solver, run.sim, run.diagnostics, run.writer
 
     def state_of_callbacks():
@@ -113,7 +130,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
 
     if checkpoint_every:
         sim.add("checkpoint", TimeInterval(checkpoint_every), lambda s: s.solver.steps and save_checkpoint(s))
-    bar = Progress() if progress else None
+    bar = Progress(progress_stream, terminal=progress_stream.isatty(), probes=scene.probes) if progress else None
     if bar:
         sim.add("progress", StepInterval(10), bar)
     if restored:
@@ -135,6 +152,9 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
     elif checkpoint_every and status != "interrupted":
         save_checkpoint(sim)
     outputs = [name for name in ("checkpoint.npz", "last_good.npz") if (out_dir / name).exists()]
+    vtk_figures = run.vtk.finish() if run.vtk is not None else {}
+    if vtk_figures.get("vtk_series"):
+        outputs.append(vtk_figures["vtk_series"])
     if writer is not None and writer.frames:
         outputs.append(writer.path.name)
         from PIL import Image
@@ -142,6 +162,8 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         with atomic_path(out_dir / f"{scene.name}.png") as tmp:
             Image.fromarray(run.last_frame).save(tmp)
         outputs.append(f"{scene.name}.png")
+    if on_finish is not None:
+        on_finish(solver)
     figures = {}
     for probe in scene.probes:
         figures.update(probe.finish(out_dir))
@@ -176,6 +198,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         "peak_memory_MiB": runtime.peak_rss_mib(),
         **diagnostics.figures(),
         **effect_figures,
+        **vtk_figures,
         "video_frames": writer.frames if writer is not None else 0,
         "probes": figures,
         "outputs": outputs + ["summary.json"],

@@ -1,6 +1,6 @@
 """Hard cases for stability, and a command that runs them and prints the README's table.
 
-    python -m tmps.hardcases [--l0 0.01] [--out renders/hardcases]
+    python -m tmps.tools.hardcases [--l0 0.01] [--out renders/hardcases]
 
 Each case is an existing scene with parameters (``--set`` values). For each the table gives the
 effects it runs with, whether it finished, the largest speed against its bound (twice the case's
@@ -56,7 +56,7 @@ CASES = {
 def run_case(name: str, out_dir: Path, l0: float = 0.01) -> dict:
     """Run one hard case with an energy-and-ledger probe; returns its summary."""
     from tmps.probes import EnergyBudget
-    from tmps.run import run_scene
+    from tmps.runner import run_scene
     from tmps.scene import SCENES_DIR, load_scene
 
     case = CASES[name]
@@ -77,7 +77,7 @@ def row(name: str, summary: dict) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmps.hardcases", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m tmps.tools.hardcases", description=__doc__.splitlines()[0])
     ap.add_argument("--l0", type=float, default=0.01)
     ap.add_argument("--out", type=Path, default=Path("renders") / "hardcases")
     ap.add_argument("--cases", nargs="*", default=sorted(CASES), choices=sorted(CASES))

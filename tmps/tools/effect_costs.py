@@ -1,12 +1,12 @@
 """The time per step of each effect, measured by switching it off and on.
 
-    python -m tmps.effect_costs [--l0 0.005] [--steps 2000] [--warmup 100] [--rounds 3] [--out DIR]
+    python -m tmps.tools.effect_costs [--l0 0.005] [--steps 2000] [--warmup 100] [--rounds 3] [--out DIR]
 
 The scene is the plunging-jet flume (scenes/plunging.py) from its start. The reference is the
 solver with the scene's own effects (gravity, viscosity, inflow, outflow) and the blow-up checks,
 without probes or video. Each variant changes one thing: viscosity or inflow and outflow off
 (their cost is the reference's time less the variant's), collision, the time-step guard, the
-flume's probes or the video on (the variant's time less the reference's). Each measurement is a
+pressure smoothing, the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's). Each measurement is a
 fresh process that steps ``warmup`` steps (kernels compile), then times ``steps`` steps; the
 variants take turns for ``rounds`` rounds, so that the machine's drift spreads over all of them,
 and the medians are compared.
@@ -36,6 +36,7 @@ class Variant:
     no_inflow: bool = False
     probes: bool = False
     video: bool = False
+    vtk_every: float = None  # ParaView snapshots every this many simulated seconds
 
 
 REFERENCE = Variant("reference", "solver with gravity, viscosity, inflow, outflow and blow-up checks", sign=0)
@@ -45,8 +46,10 @@ VARIANTS = (
     Variant("no inflow/outflow", "inflow and outflow", no_inflow=True, sign=-1),
     Variant("collision", "collision model", ("collision=true",)),
     Variant("time-step guard", "time-step guard (adapt)", ("time_step_guard=adapt",)),
+    Variant("pressure smoothing", "pressure smoothing after (9)", ("pressure_smoothing=true",)),
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
+    Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
 )
 
 
@@ -55,7 +58,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
     import taichi as ti
 
     from tmps import runtime
-    from tmps.run import Assembly
+    from tmps.runner import Assembly
     from tmps.scene import load_scene
 
     scene = load_scene(SCENES_DIR / "plunging.py", (f"l0={l0}",) + variant.sets)
@@ -65,7 +68,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
         scene = replace(scene, probes=())
     runtime.init(arch)
     with tempfile.TemporaryDirectory() as tmp:
-        run = Assembly(scene, Path(tmp), video=variant.video)
+        run = Assembly(scene, Path(tmp), video=variant.video, vtk_every=variant.vtk_every)
         sim, solver = run.sim, run.solver
         sim.t_end = warmup * solver.dt
         sim.run()
@@ -89,7 +92,7 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
     fluid = {}
     for r in range(rounds):
         for v in VARIANTS:
-            cmd = [sys.executable, "-m", "tmps.effect_costs", "--variant", v.name, "--l0", str(l0),
+            cmd = [sys.executable, "-m", "tmps.tools.effect_costs", "--variant", v.name, "--l0", str(l0),
                    "--steps", str(steps), "--warmup", str(warmup), "--arch", arch]
             done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
             if done.returncode != 0:
@@ -131,7 +134,7 @@ def table(result: dict) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmps.effect_costs", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m tmps.tools.effect_costs", description=__doc__.splitlines()[0])
     ap.add_argument("--l0", type=float, default=0.005)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--warmup", type=int, default=100)

@@ -1,0 +1,42 @@
+"""Sweeps (tmps.tools.sweep): a grid run locally with one failing point, a rerun that skips the
+points already done, and the same points on a Dask cluster the test starts on loopback."""
+import csv
+
+from conftest import SCENES, run_module
+
+BASE = ["--set", "l0=0.02", "--set", "t_end=0.02"]
+
+
+def rows_of(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_local_sweep_reports_its_failing_point_and_a_rerun_skips_the_done_ones(tmp_path):
+    args = [SCENES / "hydrostatic.py", "--grid", "depth=0.1,0.15,-1", *BASE, "--jobs", "2", "--out", tmp_path,
+            "--plot", "bed_pressure_Pa"]
+    first = run_module("tmps.tools.sweep", *args)
+    assert first.returncode == 1, first.stderr  # one point failed
+    rows = rows_of(tmp_path / "sweep.csv")
+    assert [r["depth"] for r in rows] == ["0.1", "0.15", "-1"]
+    assert [r["status"] for r in rows] == ["finished", "finished", "failed"]
+    assert "depth = -1.0" in rows[2]["error"] and rows[0]["where"] == "local"
+    assert float(rows[1]["bed_pressure_exact_Pa"]) > float(rows[0]["bed_pressure_exact_Pa"])
+    assert (tmp_path / "sweep.md").exists() and (tmp_path / "sweep.png").stat().st_size > 5_000
+    again = run_module("tmps.tools.sweep", *args)
+    assert "2 done before, 1 to run" in again.stdout
+    assert [r["wall_time_s"] for r in rows_of(tmp_path / "sweep.csv")][:2] == [r["wall_time_s"] for r in rows[:2]]
+
+
+def test_the_same_sweep_runs_on_a_dask_cluster(tmp_path):
+    from dask.distributed import LocalCluster
+
+    from tmps.tools.sweep import sweep
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, host="127.0.0.1", dashboard_address=None,
+                      processes=True) as cluster:
+        rows = sweep(SCENES / "hydrostatic.py", {"depth": ["0.1", "0.15"]}, sets=["l0=0.02", "t_end=0.02"],
+                     scheduler=cluster.scheduler_address, out=tmp_path, log=lambda *a: None)
+    assert [r["status"] for r in rows] == ["finished", "finished"]
+    assert all(r["where"].startswith("tcp://127.0.0.1:") for r in rows), [r["where"] for r in rows]
+    assert (tmp_path / "points" / "depth-0.15" / "summary.json").exists()

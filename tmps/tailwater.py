@@ -1,0 +1,105 @@
+"""The tailwater controller: it moves the weir crest until the depth at the station holds a target.
+
+With ``controller = "pi"`` the crest starts where the weir equation puts it (``crest_for``), and
+every ``control_interval`` it moves by a PI step on the depth error e (averaged over the second
+half of the interval, after the pool has answered the last move): kp (e - e_last) + ki e, clamped
+to the flume (the step form has no integral to wind up); within ``control_tolerance`` it does not
+move (a dead band: the surface's waves make the interval means scatter by about a millimetre).
+With ``controller = "integral"`` it starts from the broad-crested estimate (head 1.5 y_c) and moves
+by ``control_gain`` e. It freezes once the error has stayed within ``control_tolerance`` for two
+intervals, or has alternated in sign for three within HUNTING_BAND tolerances (the crest is right
+to within the waves' scatter), or ``control_max_time`` after the target was set. A new target (``retarget``, as a regime map steps its levels) starts it again from
+the weir equation's crest for that target.
+"""
+import math
+
+import numpy as np
+
+# Rehbock's form of the sharp-crested weir, q = Cd (2/3) sqrt(2 g) H^1.5 with Cd = A + B H / P (P the
+# crest height), its constant A measured in tmps's own flume (l0 = 5 mm): crests 3.66, 4.08, 6.51
+# and 6.12 cm held 10.84, 11.26, 14.00 and 13.68 cm at the station (Cd - 0.08 H / P = 0.54-0.57).
+WEIR_CD_A, WEIR_CD_B = 0.555, 0.08
+HUNTING_BAND = 2.0  # errors alternating in sign within this many tolerances for three intervals: settled
+
+
+def weir_head(q: float, depth: float, g: float) -> float:
+    """The head H over the crest that passes q with the water ``depth`` deep upstream of the weir."""
+    head = 0.6 * depth
+    for _ in range(50):  # fixed point: Cd depends on H / P
+        crest = max(depth - head, 1e-6)
+        head = (q / ((WEIR_CD_A + WEIR_CD_B * head / crest) * (2.0 / 3.0) * math.sqrt(2.0 * g))) ** (2.0 / 3.0)
+    return head
+
+
+def crest_for(p, target: float) -> float:
+    """The starting crest for a target tailwater depth, at least l0: with the "pi" controller from
+    the weir equation, with "integral" from the broad-crested weir (head 1.5 y_c over the crest)."""
+    head = weir_head(p.q_in, target, p.g) if p.controller == "pi" else 1.5 * p.critical_depth()
+    return max(p.l0, target - head)
+
+
+class TailwaterController:
+    """Station depth samples in, crest heights out. ``crest`` is where the crest should be now."""
+
+    def __init__(self, p, crest: float, target: float):
+        self.p = p
+        self.crest = crest
+        self.log = []  # (t, mean depth, error, crest, target)
+        self.start(target, 0.0)
+
+    def start(self, target: float, t: float) -> None:
+        self.target, self.t_start = target, t
+        self.next_control = t + self.p.first_control
+        self.within, self.last_error = 0, None
+        self.errors = []  # of this target's intervals
+        self.depths = []  # (t, depth) in the current control interval
+        self.frozen, self.settled, self.t_frozen = False, None, None
+
+    def retarget(self, target: float, t: float) -> float:
+        """A new target from time t: the crest jumps to the weir equation's for it; returns it."""
+        self.start(target, t)
+        self.crest = self.clamp(crest_for(self.p, target))
+        return self.crest
+
+    def clamp(self, crest: float) -> float:
+        return min(max(crest, self.p.l0), self.p.wall_height - 2 * self.p.l0)
+
+    def add(self, t: float, depth: float):
+        """One station depth sample at time t. Returns the new crest when the weir should move, else None."""
+        if self.frozen:
+            return None
+        self.depths.append((t, depth))
+        if t < self.next_control:
+            return None
+        p = self.p
+        times = np.array([a for a, _ in self.depths])
+        depths = np.array([b for _, b in self.depths])
+        if p.controller == "pi":  # the second half of the interval: after the pool answered the last move
+            depths = depths[times >= t - 0.5 * p.control_interval]
+        mean = float(np.mean(depths))
+        error = self.target - mean
+        self.depths = []
+        self.next_control = t + p.control_interval
+        self.within = self.within + 1 if abs(error) <= p.control_tolerance else 0
+        self.errors.append(error)
+        self.log.append((t, mean, error, self.crest, self.target))
+        last = self.errors[-3:]
+        hunting = (p.controller == "pi" and len(last) == 3 and all(abs(e) <= HUNTING_BAND * p.control_tolerance for e in last)
+                   and last[0] * last[1] < 0 and last[1] * last[2] < 0)
+        if self.within >= 2 or hunting or t >= self.t_start + p.control_max_time:
+            self.frozen, self.t_frozen, self.settled = True, t, self.within >= 2 or hunting
+            return None
+        if p.controller == "pi" and abs(error) <= p.control_tolerance:
+            self.last_error = error
+            return None  # the dead band
+        if p.controller == "pi":
+            change = p.control_ki * error + p.control_kp * (error - (self.last_error if self.last_error is not None else error))
+        else:
+            change = p.control_gain * error
+        self.last_error = error
+        crest = self.clamp(self.crest + change)
+        smallest = 0.1 * p.l0 if p.controller == "integral" else min(0.1 * p.l0, 0.5 * p.control_tolerance)
+        if abs(crest - self.crest) < smallest:
+            return None
+        self.crest = crest
+        return crest

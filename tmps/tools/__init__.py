@@ -1,0 +1,1 @@
+"""Tools that drive runs: ``python -m tmps.tools.NAME``."""

@@ -1,0 +1,68 @@
+"""ParaView output: particle snapshots as VTK unstructured grids (.vtu) and a .pvd time series.
+
+Written with meshio (a maintained reader and writer of VTK and many other mesh formats, which the
+tests also use to read the files back), as vertex cells with point data: velocity (3 components,
+z = 0, so that ParaView's Glyph filter takes it as a vector), pressure, number density, kind and
+id. The water (FLUID and INFLOW) goes to ``OUT/vtk/particles_NNNNN.vtu`` every ``every`` simulated
+seconds; the walls (WALL and DUMMY), which do not move, once to ``OUT/vtk/walls.vtu`` (again after
+a structure was rebuilt, such as a moved weir crest). ``OUT/particles.pvd`` lists the snapshots
+with their times and the walls; ParaView opens it as one time series. Each file is written to a
+temporary name and renamed, the .pvd after each snapshot.
+"""
+from pathlib import Path
+
+import numpy as np
+
+from tmps.files import atomic_path
+from tmps.kinds import Kind
+
+
+class VtkWriter:
+    def __init__(self, out_dir: Path, every: float):
+        self.out_dir = Path(out_dir)
+        self.folder = self.out_dir / "vtk"
+        self.every = every
+        self.entries = []  # (time, file name)
+        self.walls_key = None
+
+    def initialize(self) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def __call__(self, sim, snap: dict) -> None:
+        kind = snap["kind"]
+        water = (kind == Kind.FLUID) | (kind == Kind.INFLOW)
+        walls = (kind == Kind.WALL) | (kind == Kind.DUMMY)
+        key = (int(walls.sum()), float(snap["x"][walls, 1].max()) if walls.any() else 0.0)
+        if key != self.walls_key:  # first snapshot, or a structure was rebuilt
+            self.write(self.folder / "walls.vtu", snap, walls)
+            self.walls_key = key
+        name = f"particles_{len(self.entries):05d}.vtu"
+        self.write(self.folder / name, snap, water)
+        self.entries.append((sim.solver.time, name))
+        self.write_pvd()
+
+    @staticmethod
+    def write(path: Path, snap: dict, keep) -> None:
+        import meshio
+
+        n = int(np.count_nonzero(keep))
+        points = np.zeros((n, 3), np.float64)
+        points[:, :2] = snap["x"][keep]
+        velocity = np.zeros((n, 3), np.float64)
+        velocity[:, :2] = snap["v"][keep]
+        mesh = meshio.Mesh(points, [("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))],
+                           point_data={"velocity": velocity, "pressure": snap["p"][keep].astype(np.float64),
+                                       "number_density": snap["n"][keep].astype(np.float64),
+                                       "kind": snap["kind"][keep].astype(np.int32), "id": snap["id"][keep].astype(np.int32)})
+        with atomic_path(path) as tmp:
+            meshio.write(tmp, mesh, file_format="vtu")
+
+    def write_pvd(self) -> None:
+        lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
+        lines += [f'    <DataSet timestep="{t:.6f}" part="0" file="vtk/{name}"/>' for t, name in self.entries]
+        lines += ['    <DataSet timestep="0" part="1" file="vtk/walls.vtu"/>', "  </Collection>", "</VTKFile>"]
+        with atomic_path(self.out_dir / "particles.pvd") as tmp:
+            tmp.write_text("\n".join(lines) + "\n")
+
+    def finish(self) -> dict:
+        return {"vtk_snapshots": len(self.entries), "vtk_series": "particles.pvd" if self.entries else None}

@@ -15,10 +15,10 @@ import numpy as np
 
 from tmps.files import atomic_path
 from tmps.kinds import Kind
-from tmps.probes import write_csv
+from tmps.probes import BODY_N_RATIO, write_csv
+from tmps.regime import BIN
 
-BODY_N_RATIO = 0.5
-GAUGE_HALF_WIDTH = 0.005  # [m]: half of the flume's 1 cm profile bin
+GAUGE_HALF_WIDTH = 0.5 * BIN  # [m]: half of the flume's profile bin
 
 
 def flat_bed(x) -> float:

@@ -20,6 +20,7 @@ marked as not steady in the figure and the summary (``"steady": false``).
 """
 from collections import deque
 from dataclasses import dataclass, field, replace
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +28,11 @@ import numpy as np
 from tmps import regime
 from tmps.files import atomic_path
 from tmps.kinds import Kind
-from tmps.probes import write_csv
+from tmps.probes import BODY_N_RATIO, write_csv
 from tmps.regime import BIN
 from tmps.simulation import StopSimulation
 from tmps.tailwater import TailwaterController
 
-BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this (as in probes.SurgeFront)
 ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
 
 
@@ -107,11 +107,8 @@ class FlumeMeasurements:
         return eta
 
     def depth_at(self, eta, x_station):
-        centres = 0.5 * (self.edges[1:] + self.edges[:-1])
-        near = np.abs(centres - x_station) <= BIN
-        bed = float(self.geometry.bed_at(self.p, x_station))
-        values = eta[near]
-        return float(np.nanmean(values)) - bed if np.isfinite(values).any() else 0.0
+        level = regime.surface_at(0.5 * (self.edges[1:] + self.edges[:-1]), eta, x_station)
+        return level - float(self.geometry.bed_at(self.p, x_station)) if math.isfinite(level) else 0.0
 
     def section_discharge(self, x, u, water, x_section):
         """Unit-width discharge through x_section: sum of u l0^2 over a window 3 l0 wide, divided by it."""
@@ -195,8 +192,16 @@ class Level:
     settled: bool = None
     t_steady: float = None
     crest: float = None
-    window: Window = None  # the observation (averaging) window
-    short: list = field(default_factory=list)  # its regime.WINDOW pieces
+    removed_at_steady: int = None  # the outlet's count when the observation began
+    short: list = field(default_factory=list)  # the observation, in regime.WINDOW pieces
+
+    def observation(self):
+        """The whole observation (its pieces joined), from the steady state on; None before."""
+        if self.t_steady is None or not self.short:
+            return None
+        whole = Window.joined(self.short)
+        whole.t0, whole.removed0 = self.t_steady, self.removed_at_steady
+        return whole
 
 
 class FlumeMonitor:
@@ -244,14 +249,12 @@ class FlumeMonitor:
             if t >= self.next_steady_check:
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
-                    self.phase, level.t_steady = "averaging", t
-                    level.window = self.meter.new_window(t, sample[6])
+                    self.phase, level.t_steady, level.removed_at_steady = "averaging", t, sample[6]
         elif self.phase == "averaging":
-            level.window.add(*sample)
             if not level.short or t - level.short[-1].t0 >= regime.WINDOW:
                 level.short.append(self.meter.new_window(t, sample[6]))
             level.short[-1].add(*sample)
-            if t - level.window.t0 >= self.p.average_time:
+            if t - level.t_steady >= self.p.average_time:
                 self.end_level(sim, t)
 
     def end_level(self, sim, t) -> None:
@@ -282,17 +285,16 @@ class FlumeMonitor:
 
     # ---- results: the measured windows post-processed ----
 
-    def level_regime(self, level: Level) -> dict:
-        """The regime of a level's observation: its time-averaged field, and the verdict over its
-        short windows (the last one counts when it covers at least half a regime.WINDOW)."""
-        averaged = self.meter.regime_of(level.window, self.q_in)
+    def level_regime(self, level: Level, whole: Window) -> dict:
+        """The regime of a level's observation ``whole``: its time-averaged field, and the verdict
+        over its short windows (the last one counts when it covers at least half a regime.WINDOW)."""
+        averaged = self.meter.regime_of(whole, self.q_in)
         short = [w for w in level.short if w.samples and w.t1 - w.t0 >= 0.5 * regime.WINDOW - 1.5 * self.interval]
         states = [self.meter.regime_of(w, self.q_in)["verdict"] for w in short]
         over_time = regime.verdict_over_windows(states, averaged)
         return {**averaged, "averaged_verdict": averaged["verdict"], **over_time}
 
-    def level_figures(self, level: Level) -> dict:
-        w = level.window
+    def level_figures(self, level: Level, w: Window) -> dict:
         removed = w.removed1 - w.removed0
         t_avg = max(w.t1 - w.t0, 1e-12)
         crest = level.crest if level.crest is not None else self.weir.crest  # None: the level still runs
@@ -319,12 +321,14 @@ class FlumeMonitor:
         if meter.outflow_log and meter.outflow_log[-1][0] > 0:
             t_last = meter.outflow_log[-1][0]
             out["q_out_last_window_m2s"] = meter.q_out_over(max(0.0, t_last - p.steady_window), t_last)
-        observed = [lv for lv in self.levels if lv.window is not None and lv.window.samples > 0]
+        observed = [(lv, lv.observation()) for lv in self.levels]
+        observed = [(lv, whole) for lv, whole in observed if whole is not None and whole.samples > 0]
+        regimes = [self.level_regime(lv, whole) for lv, whole in observed]
         if len(self.levels) > 1 or p.h_out_levels:
-            out["levels"] = [{**self.level_figures(lv), "regime": self.level_regime(lv)} for lv in observed]
-            self.write_levels(out_dir, out["levels"], observed)
-        steady = level.window is not None and level.window.samples > 0
-        window = level.window if steady else Window.joined(list(self.recent)) if self.recent else None
+            out["levels"] = [{**self.level_figures(lv, whole), "regime": r} for (lv, whole), r in zip(observed, regimes)]
+            self.write_levels(out_dir, out["levels"], [whole for _, whole in observed])
+        steady = bool(observed) and observed[-1][0] is level
+        window = observed[-1][1] if steady else Window.joined(list(self.recent)) if self.recent else None
         if window is None or window.samples == 0:
             out.update(averaged=False, steady=False)
             return out
@@ -339,7 +343,7 @@ class FlumeMonitor:
             np.savez_compressed(tmp, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v, samples=window.samples, steady=steady,
                                 window_s=np.array([window.t0, window.t1]))
         if steady:
-            verdict = self.level_regime(level)
+            verdict = regimes[-1]
         else:  # no observation: the last window's average alone
             verdict = meter.regime_of(window, self.q_in)
             verdict.update(averaged_verdict=verdict["verdict"], windows=0)
@@ -359,7 +363,7 @@ class FlumeMonitor:
         flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.weir.crest, title=title)
         return out
 
-    def write_levels(self, out_dir: Path, rows: list, observed: list) -> None:
+    def write_levels(self, out_dir: Path, rows: list, observations: list) -> None:
         """levels.csv (one row per observed level) and a figure of each level's averaged field."""
         from tmps.figures import flume_figure
 
@@ -371,8 +375,8 @@ class FlumeMonitor:
                     f"{r['t_crest_frozen_s']:.2f}", f"{r['average_from_s']:.2f}", r["regime"]["verdict"],
                     r["regime"]["averaged_verdict"], r["regime"]["windows"]]
                    + [f"{r['regime']['window_fractions'][s]:.3f}" for s in states] for r in rows])
-        for k, (row, lv) in enumerate(zip(rows, observed)):
-            x, eta, u, v = self.meter.averaged(lv.window)
+        for k, (row, whole) in enumerate(zip(rows, observations)):
+            x, eta, u, v = self.meter.averaged(whole)
             xc, yc = self.meter.cell_centres
-            flume_figure(out_dir / f"level_{k:02d}_figure.png", replace(self.p, h_out=lv.target), x, eta, xc, yc, u, v,
+            flume_figure(out_dir / f"level_{k:02d}_figure.png", replace(self.p, h_out=row["h_out_target_m"]), x, eta, xc, yc, u, v,
                          row["crest_m"], title=f"level {k}: {row['regime']['verdict']} at {100 * row['h_out_m']:.2f} cm")

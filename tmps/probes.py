@@ -24,6 +24,14 @@ def write_csv(path: Path, header, rows) -> None:
         writer.writerows(rows)
 
 
+def write_records(path: Path, rows, float_format: str = ".6g") -> None:
+    """Rows of dicts as CSV, atomically: a column per key in the order first seen, floats in
+    ``float_format``, a missing value or None empty."""
+    header = list(dict.fromkeys(key for row in rows for key in row))
+    write_csv(path, header, [[format(v, float_format) if isinstance(v, float) else v
+                              for v in (row.get(key) for key in header)] for row in rows])
+
+
 def load_reference(name: str) -> np.ndarray:
     """A reference table shipped in tmps/data (comment lines start with #; the first row is a header)."""
     text = resources.files("tmps").joinpath("data", name).read_text()
@@ -116,6 +124,9 @@ class PressureProfile:
         }
 
 
+BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this, half a bulk particle's neighbourhood
+
+
 class SurgeFront:
     """Dam-break surge front against Koshizuka & Oka (1996), with x measured from the tank's left wall.
 
@@ -128,7 +139,7 @@ class SurgeFront:
     reference_file = "dam_break_front_koshizuka_oka_1996.csv"
     mps_file = "dam_break_front_koshizuka_oka_1996_mps.csv"  # their own MPS computation of the same case
     mps_T_max = 2.72  # the computation's last point is T = 2.75: compared at the experiment's times up to here
-    body_n_ratio = 0.5
+    body_n_ratio = BODY_N_RATIO
 
     def __init__(self, column_width, g, l0, n0, interval=0.002):
         self.L, self.g, self.l0, self.n0, self.interval = column_width, g, l0, n0, interval

@@ -53,6 +53,14 @@ def _cm(reach) -> str:
     return f"x{100 * reach[0]:g}_{100 * reach[1]:g}cm"
 
 
+_UPPER_KEY, _UPPER_NAME = ("upper_third", "top third of the depth") if abs(UPPER_FRACTION - 1.0 / 3.0) < 1e-12 else (
+    f"upper_{UPPER_FRACTION:g}", f"top {UPPER_FRACTION:g} of the depth")
+# the summary's keys of the layer figures, which tools read back (tmps/tools/regimes.py)
+NEAR_BED_U_KEY = f"mean_near_bed_u_{_cm(REACH)}_m_per_s"
+UPPER_U_KEY = f"mean_{_UPPER_KEY}_u_{_cm(REACH)}_m_per_s"
+MIN_BED_U_KEY = f"min_near_bed_u_{_cm(REVERSE_BED_REACH)}_m_per_s"
+
+
 def froude(q: float, depth, g: float):
     """q / (h sqrt(g h)) over depths h (NaN where h <= 0)."""
     depth = np.asarray(depth, float)
@@ -90,8 +98,7 @@ def classify(p, q, x, eta, xc, yc, u) -> dict:
     jet_x = float(xc[after][np.argmax(near_bed[after])]) if after.any() else None
     flat = eta[(x >= 0.3) & (x <= p.station_x) & np.isfinite(eta)]
     # Froude numbers of the section-mean flow, from the averaged surface (the bed is y = 0 for x > 0)
-    station = np.abs(x - p.station_x) <= BIN
-    h_station = _mean_finite(eta[station])
+    h_station = surface_at(x, eta, p.station_x)
     fr_station = float(froude(q, h_station, p.g)) if math.isfinite(h_station) else math.nan
     sup_reach = (SUPERCRITICAL_REACH[0], SUPERCRITICAL_REACH[1] or p.station_x)
     below = (x >= sup_reach[0]) & (x <= sup_reach[1]) & np.isfinite(eta)
@@ -109,17 +116,14 @@ def classify(p, q, x, eta, xc, yc, u) -> dict:
     else:
         verdict = "plunging jet" if plunging else "undular jump" if undular else "transitional"
     reach, bed_cm = _cm(REACH), f"{100 * NEAR_BED_DEPTH:g} cm"
-    third = abs(UPPER_FRACTION - 1.0 / 3.0) < 1e-12
-    upper_key, upper_name = ("upper_third", "top third of the depth") if third else (
-        f"upper_{UPPER_FRACTION:g}", f"top {UPPER_FRACTION:g} of the depth")
     return {
         "verdict": verdict,
-        f"mean_near_bed_u_{reach}_m_per_s": bed_u,
-        f"mean_{upper_key}_u_{reach}_m_per_s": top_u,
+        NEAR_BED_U_KEY: bed_u,
+        UPPER_U_KEY: top_u,
         f"near_bed_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": jet_on_bed_fraction,
-        f"{upper_key}_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": surface_jet_fraction,
+        f"{_UPPER_KEY}_u_above_{JET_SPEED:g}_v_in_fraction_{reach}": surface_jet_fraction,
         f"min_upper_layer_u_{_cm(VORTEX_REACH)}_m_per_s": reverse_above,
-        f"min_near_bed_u_{_cm(REVERSE_BED_REACH)}_m_per_s": reverse_bed,
+        MIN_BED_U_KEY: reverse_bed,
         f"roller_{_cm(ROLLER_REACH)}": roller,
         "jet_meets_bed_x_cm": None if jet_x is None else 100 * jet_x,
         "surface_crests_x_cm": [100 * c for c in crests],
@@ -131,7 +135,7 @@ def classify(p, q, x, eta, xc, yc, u) -> dict:
         "rule": f"Froude q / (h sqrt(g h)) > {SUPERCRITICAL_FROUDE:g} at the station: free overfall; "
                 f"> {SUPERCRITICAL_FROUDE:g} at x = {100 * sup_reach[0]:g}-{100 * sup_reach[1]:g} cm only: jump below "
                 f"the nappe; else over x = {100 * REACH[0]:g}-{100 * REACH[1]:g} cm, near bed = lowest {bed_cm}, upper = "
-                f"{upper_name}. plunging: mean near-bed u > {JET_SPEED:g} v_in and above the upper layer's by "
+                f"{_UPPER_NAME}. plunging: mean near-bed u > {JET_SPEED:g} v_in and above the upper layer's by "
                 f"{MARGIN:g} v_in; undular: mean upper u > {JET_SPEED:g} v_in and above the near-bed one by "
                 f"{MARGIN:g} v_in, with reverse flow on the bed at x = {100 * REVERSE_BED_REACH[0]:g}-"
                 f"{100 * REVERSE_BED_REACH[1]:g} cm; else transitional",
@@ -164,6 +168,11 @@ def verdict_over_windows(states, averaged: dict = None) -> dict:
                            f"{1000 * CREST_PROMINENCE:g} mm on the averaged surface, else: surface jet without a wave "
                            f"train); else oscillating if plunging and undular each >= {OSCILLATING_FRACTION:g}; else "
                            f"mixed"}
+
+
+def surface_at(x, eta, x_station) -> float:
+    """The surface elevation at x_station: the mean over the profile bins within BIN of it (NaN: dry)."""
+    return _mean_finite(eta[np.abs(np.asarray(x) - x_station) <= BIN])
 
 
 def surface_crests(x, eta, p, prominence=CREST_PROMINENCE):

@@ -38,6 +38,8 @@ from tmps.weights import w, w_grad
 DIM = 2
 SKIN_OVER_L0 = 0.5  # neighbour-list skin, in units of l0: lists hold while moves stay below half of it
 PARKED_Y = 1.0e5  # where a removed particle waits for the next build [m]: beyond every r_e + skin
+HOST_HOOKS = (("after_predict", "after the prediction"), ("at_rstar", "at r*"),
+              ("after_pressure", "after the pressure"))  # the effects' host code in the step, and where it runs
 FLUID_STEP_DRAIN = 100  # steps between host reads of the device's fluid particle-step count
 
 FLUID, WALL, DUMMY, INFLOW, VACANT = (int(k) for k in (Kind.FLUID, Kind.WALL, Kind.DUMMY, Kind.INFLOW,
@@ -80,16 +82,15 @@ class Solver:
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
         self.fluid_count = ti.field(ti.i32, shape=())  # fluid particle-steps not yet read by the host
         self.runtimes = [rt for rt in (e.runtime(self) for e in scene.effects) if rt is not None]
-        self.on_predict = [rt for rt in self.runtimes if rt.predict_particle is not None]
-        self.on_corrected = [rt for rt in self.runtimes if rt.corrected_particle is not None]
-        self.on_end_of_step = [rt for rt in self.runtimes if rt.end_of_step is not None]
+        self.on_predict = self.runtimes_with("predict_particle")
+        self.on_corrected = self.runtimes_with("corrected_particle")
+        self.on_end_of_step = self.runtimes_with("end_of_step")
         self.guard = self.runtime("time_step_guard")
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
-            correct=self._correct, after_predict=[rt.after_predict for rt in self.runtimes if rt.after_predict is not None],
-            at_rstar=[rt.at_rstar for rt in self.runtimes if rt.at_rstar is not None],
-            after_pressure=[rt.after_pressure for rt in self.runtimes if rt.after_pressure is not None])
+            correct=self._correct,
+            **{hook: [getattr(rt, hook) for rt in self.runtimes_with(hook)] for hook, _ in HOST_HOOKS})
 
         self.state.load(scene.particles)
         self._time = 0.0
@@ -107,6 +108,10 @@ class Solver:
         self._rebuild()
         self._density_and_pressure(self.grid.lists)
         self._move = 0.0  # the largest move since the build, at the current positions
+
+    def runtimes_with(self, hook: str) -> list:
+        """The runtimes that plug into the step at ``hook`` (EffectRuntime's names)."""
+        return [rt for rt in self.runtimes if getattr(rt, hook) is not None]
 
     def runtime(self, name: str):
         """The runtime of the named effect, or None if the scene does not name it."""
@@ -277,11 +282,8 @@ class Solver:
         st.predict = times.wrap("prediction (4), (2)", st.predict)
         st.density_and_pressure = times.wrap("number density and pressure (10), (9)", st.density_and_pressure)
         st.correct = times.wrap("pressure gradient and correction (3)", st.correct)
-        st.after_predict = [times.wrap(f"{rt.name} after the prediction", rt.after_predict)
-                            for rt in self.runtimes if rt.after_predict is not None]
-        st.at_rstar = [times.wrap(f"{rt.name} at r*", rt.at_rstar) for rt in self.runtimes if rt.at_rstar is not None]
-        st.after_pressure = [times.wrap(f"{rt.name} after the pressure", rt.after_pressure)
-                             for rt in self.runtimes if rt.after_pressure is not None]
+        for hook, where in HOST_HOOKS:
+            setattr(st, hook, [times.wrap(f"{rt.name} {where}", getattr(rt, hook)) for rt in self.runtimes_with(hook)])
         return times
 
     def lists_hold(self) -> bool:

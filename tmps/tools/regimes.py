@@ -20,7 +20,6 @@ Writes DIR/regime_map.csv (one row per level and run), DIR/regime_map.md and DIR
 depths marked).
 """
 import argparse
-import csv
 import json
 from pathlib import Path
 import sys
@@ -30,6 +29,7 @@ import numpy as np
 from tmps import regime
 from tmps.errors import InputError
 from tmps.files import atomic_path
+from tmps.probes import write_records
 from tmps.scene import load_scene
 from tmps.tools.sweep import sweep
 
@@ -38,8 +38,12 @@ PAPER_SIMULATION = {"undular": 0.1102, "plunging": 0.1137}  # the source paper's
 COLOURS = {"free overfall": "tab:gray", "jump below the nappe": "tab:brown", "plunging jet": "tab:red",
            "oscillating": "tab:purple", "mixed": "tab:pink", "transitional": "tab:olive",
            "surface jet without a wave train": "tab:cyan", "undular jump": "tab:blue", "no window": "white"}
-LAYER_KEYS = ("mean_near_bed_u_x10_50cm_m_per_s", "mean_upper_third_u_x10_50cm_m_per_s",
-              "min_near_bed_u_x25_45cm_m_per_s", "surface_crest_count", "froude_at_station")
+LAYER_KEYS = (regime.NEAR_BED_U_KEY, regime.UPPER_U_KEY, regime.MIN_BED_U_KEY, "surface_crest_count",
+              "froude_at_station")
+
+
+def _span(reach) -> str:
+    return f"{100 * reach[0]:g}-{100 * reach[1]:g} cm"
 
 
 def levels_between(lo: float, hi: float, step: float) -> list:
@@ -97,21 +101,16 @@ def rows_of(name: str, run_dir: Path) -> list:
 def write_table(rows: list, out: Path) -> None:
     if not rows:
         return
-    header = list(rows[0])
-    with atomic_path(out / "regime_map.csv") as tmp, open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, header)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.5g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_records(out / "regime_map.csv", rows, ".5g")
     lines = ["| branch | target [cm] | depth [cm] | verdict | windows | plunging | undular | near-bed u | upper u | "
-             "min bed u 25-45 cm | crests | Fr station |", "|" + "---|" * 12]
+             f"min bed u {_span(regime.REVERSE_BED_REACH)} | crests | Fr station |", "|" + "---|" * 12]
     for r in rows:
         def num(key, fmt):
             return "" if r[key] is None else format(r[key], fmt)
         lines.append(f"| {r['branch']} | {100 * r['target_m']:.2f} | {100 * r['depth_m']:.2f} | {r['verdict']} | "
                      f"{r['windows']} | {r['fraction_plunging_jet']:.2f} | {r['fraction_undular_jump']:.2f} | "
-                     f"{num('mean_near_bed_u_x10_50cm_m_per_s', '.3f')} | {num('mean_upper_third_u_x10_50cm_m_per_s', '.3f')} | "
-                     f"{num('min_near_bed_u_x25_45cm_m_per_s', '.3f')} | {r['surface_crest_count']} | "
+                     f"{num(regime.NEAR_BED_U_KEY, '.3f')} | {num(regime.UPPER_U_KEY, '.3f')} | "
+                     f"{num(regime.MIN_BED_U_KEY, '.3f')} | {r['surface_crest_count']} | "
                      f"{num('froude_at_station', '.2f')} |")
     with atomic_path(out / "regime_map.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
@@ -135,8 +134,7 @@ def plot(rows: list, out: Path) -> None:
         if lane in ("rising", "falling") and len(mine) > 1:
             top.annotate("", xy=(depths[-1], lane_y + 0.25), xytext=(depths[0], lane_y + 0.25),
                          arrowprops={"arrowstyle": "->", "color": "0.4"})
-        diff = [(r["mean_upper_third_u_x10_50cm_m_per_s"] or np.nan) - (r["mean_near_bed_u_x10_50cm_m_per_s"] or np.nan)
-                for r in mine]
+        diff = [(r[regime.UPPER_U_KEY] or np.nan) - (r[regime.NEAR_BED_U_KEY] or np.nan) for r in mine]
         bottom.plot(depths, diff, "o-", label=lane)
     top.set_yticks(range(len(lanes)), lanes)
     top.set_ylim(-0.7, len(lanes) - 0.3)
@@ -148,7 +146,7 @@ def plot(rows: list, out: Path) -> None:
     bottom.axhline(0.0, color="0.5", lw=0.8)
     bottom.axhline(regime.MARGIN * 0.8, color="0.5", lw=0.8, ls=":")
     bottom.axhline(-regime.MARGIN * 0.8, color="0.5", lw=0.8, ls=":")
-    bottom.set_ylabel("upper-third u - near-bed u [m/s]\n(x = 10-50 cm; dotted: ±margin)")
+    bottom.set_ylabel(f"upper-layer u - near-bed u [m/s]\n(x = {_span(regime.REACH)}; dotted: ±margin)")
     bottom.set_xlabel("tailwater depth at x = 100 cm [cm]")
     bottom.legend(fontsize=7)
     for ax in (top, bottom):

@@ -17,7 +17,6 @@ parameter, a line per combination of the others.
 """
 import argparse
 from concurrent.futures import ThreadPoolExecutor
-import csv
 import itertools
 import json
 import os
@@ -27,6 +26,7 @@ import sys
 import tempfile
 
 from tmps.files import atomic_path
+from tmps.probes import write_records
 
 FIGURES = ("status", "simulated_time_s", "wall_time_s", "steps", "ns_per_particle_step", "peak_memory_MiB")
 
@@ -115,36 +115,29 @@ def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = 
     {name: value}}) for points that are no grid (the regime map's branches). Local points with
     ``checkpoint_every`` write checkpoints and resume from them when rerun."""
     out = Path(out)
-    named = points if points is not None else {point_key(p): p for p in points_of(grid)}
-    keys = {id(p): k for k, p in named.items()}
-
-    def folder_of(point):
-        return keys[id(point)]
-
-    points = list(named.values())
+    named = points if points is not None else {point_key(p): p for p in points_of(grid)}  # folder -> point
     results, todo = {}, []
-    for point in points:
-        key = folder_of(point)
-        path = out / "points" / key / "summary.json"
-        if path.exists():
-            done = json.loads((out / "points" / key / "point.json").read_text()) if (
-                out / "points" / key / "point.json").exists() else {}
-            results[key] = {"summary": json.loads(path.read_text()), "error": None, "where": done.get("where", "local")}
+    for key, point in named.items():
+        folder = out / "points" / key
+        if (folder / "summary.json").exists():
+            done = json.loads((folder / "point.json").read_text()) if (folder / "point.json").exists() else {}
+            results[key] = {"summary": json.loads((folder / "summary.json").read_text()), "error": None,
+                            "where": done.get("where", "local")}
         else:
-            todo.append(point)
-    log(f"sweep: {len(points)} points, {len(points) - len(todo)} done before, {len(todo)} to run"
+            todo.append(key)
+    log(f"sweep: {len(named)} points, {len(named) - len(todo)} done before, {len(todo)} to run"
         + (f" on {scheduler}" if scheduler else f", {jobs or os.cpu_count()} at a time"))
 
-    def record(point, result, where):
-        key = folder_of(point)
+    def record(key, result, where):
         folder = out / "points" / key
         folder.mkdir(parents=True, exist_ok=True)
         entry = {"summary": result["summary"], "error": result["error"], "where": where}
         if result["summary"] is not None and result["error"] is None:
-            with atomic_path(folder / "summary.json") as tmp:
-                tmp.write_text(json.dumps(result["summary"], indent=2) + "\n")
+            if not (folder / "summary.json").exists():  # a worker's run: a local one wrote its own
+                with atomic_path(folder / "summary.json") as tmp:
+                    tmp.write_text(json.dumps(result["summary"], indent=2) + "\n")
             with atomic_path(folder / "point.json") as tmp:
-                tmp.write_text(json.dumps({"where": where, "point": point}) + "\n")
+                tmp.write_text(json.dumps({"where": where, "point": named[key]}) + "\n")
         results[key] = entry
         log(f"  {key}: {'ok' if entry['error'] is None else 'failed: ' + entry['error']} ({where})")
 
@@ -152,33 +145,30 @@ def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = 
         from dask.distributed import Client, as_completed
 
         with Client(scheduler) as client:
-            futures = {}
-            for point in todo:
-                cmd = command(scene, point, sets, "{out}", fp64, arch)
-                futures[client.submit(run_point, cmd, pure=False)] = point
+            futures = {client.submit(run_point, command(scene, named[key], sets, "{out}", fp64, arch), pure=False): key
+                       for key in todo}
             for future in as_completed(futures):
-                point = futures[future]
                 try:
                     result = future.result()
                     where = _worker_of(client, future) or result["host"]
                 except Exception as exc:  # the worker died, or the task could not run
                     result, where = {"summary": None, "error": f"{type(exc).__name__}: {exc}"}, "dask"
-                record(point, result, where)
+                record(futures[future], result, where)
     else:
         with ThreadPoolExecutor(max_workers=jobs or os.cpu_count()) as pool:
-            futures = {pool.submit(run_point, command(scene, point, sets, out / "points" / folder_of(point), fp64, arch,
-                                                      checkpoint_every),
-                                   str(out / "points" / folder_of(point))): point for point in todo}
-            for future, point in futures.items():
-                record(point, future.result(), "local")
+            futures = {key: pool.submit(run_point, command(scene, named[key], sets, out / "points" / key, fp64, arch,
+                                                           checkpoint_every), str(out / "points" / key))
+                       for key in todo}
+            for key, future in futures.items():
+                record(key, future.result(), "local")
     rows = []
-    for point in points:
-        entry = results[folder_of(point)]
+    for key, point in named.items():
+        entry = results[key]
         figures = figures_of(entry["summary"]) if entry["summary"] else {}
         status = figures.pop("status", None) or "failed"
         rows.append({**point, "status": status if entry["error"] is None else "failed", "error": entry["error"] or "",
                      "where": entry["where"], **figures})
-    write_table(rows, list(dict.fromkeys(k for p in points for k in p)), out)
+    write_table(rows, list(dict.fromkeys(k for p in named.values() for k in p)), out)
     return rows
 
 
@@ -192,12 +182,7 @@ def _worker_of(client, future):
 
 def write_table(rows: list, names: list, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    header = list(dict.fromkeys(k for r in rows for k in r))
-    with atomic_path(out / "sweep.csv") as tmp, open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, header)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_records(out / "sweep.csv", rows, ".6g")
     shown = names + [k for k in ("status", "where", "wall_time_s", "ns_per_particle_step", "regime", "h_out_m", "error")
                      if any(k in r for r in rows)]
     lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]

@@ -17,6 +17,7 @@ from tmps.flume import FlumeParams, build_flume
 class Params(FlumeParams):
     h_out: typing.Optional[float] = 0.15
     h_init: typing.Optional[float] = 0.18
+    average_time: float = 10.0  # ten 1 s windows: the verdict's fraction of undular windows to about +-15%
 
 
 def build(p: Params):

@@ -51,6 +51,8 @@ def test_effects_not_named_compile_no_kernel():
     assert any("collide" in name for name in colliding)
     assert not any("_smooth" in name for name in plain) and any("_smooth" in name for name in colliding)
     assert not any("_start" in name for name in plain) and any("_start" in name for name in colliding)
+    viscous, turbulent = launched_kernels("viscosity=true"), launched_kernels("viscosity=true", "turbulence=true")
+    assert not any("_eddy_viscosity" in name for name in viscous) and any("_eddy_viscosity" in name for name in turbulent)
 
 
 def test_flags_follow_the_scene():

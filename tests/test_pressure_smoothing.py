@@ -5,7 +5,6 @@ import pytest
 
 from tmps.effects import Gravity, PressureSmoothing
 from tmps.effects.pressure_smoothing import _lattice_neighbours
-from tmps.kinds import Kind
 from tmps.solver import Solver
 
 from helpers import lattice_block_scene
@@ -17,11 +16,12 @@ def smoothed(pressures, record):
     solver = Solver(scene)
     n = len(scene.particles)
     data = solver.particles.to_numpy()
-    data["p"][:n] = pressures(scene.particles.positions)
+    x = data["x"][:n].astype(np.float64)  # in the solver's memory order (sorted by cell)
+    data["p"][:n] = pressures(x)
     solver.particles.from_numpy(data)
     rt = solver.runtime("pressure_smoothing")
     rt.after_pressure()
-    return scene.particles.positions, solver.particles.to_numpy()["p"][:n]
+    return x, solver.particles.to_numpy()["p"][:n]
 
 
 def test_a_lattice_has_twelve_neighbours_within_2_1_l0():

@@ -47,8 +47,8 @@ class Diagnostics:
                         np.flatnonzero(inside))
         return None
 
-    def __call__(self, sim, snap):
-        solver = sim.solver
+    def __call__(self, sim):
+        solver, snap = sim.solver, sim.snapshot()
         found = self.problem(snap, sim.solids)
         if found is not None:
             reason, where = found
@@ -70,7 +70,7 @@ class Diagnostics:
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))
         self.last_good = solver.export_state(particles=snap)
 
-    def figures(self) -> dict:
+    def finish(self, sim) -> dict:
         ph = self.physics
         return {"max_speed_m_per_s": self.max_speed,
                 "max_courant_flow": self.max_speed * ph.dt / ph.l0,

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tmps.files import atomic_path
+from tmps.output.files import save_figure
 
 
 def flume_figure(path: Path, p, x, eta, xc, yc, u, v, crest, title=""):
@@ -40,6 +40,4 @@ def flume_figure(path: Path, p, x, eta, xc, yc, u, v, crest, title=""):
     fig.colorbar(q, ax=bottom, label="|u| [m/s]", shrink=0.9)
     bottom.set_xlabel("x from the step face [cm]")
     bottom.set_xlim(x_lo, x_hi)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)

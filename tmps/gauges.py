@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tmps.files import atomic_path
 from tmps.kinds import Kind
-from tmps.probes import BODY_N_RATIO, write_csv
+from tmps.output.files import save_figure, write_csv
+from tmps.probes import BODY_N_RATIO, Probe
 from tmps.regime import BIN
 
 GAUGE_HALF_WIDTH = 0.5 * BIN  # [m]: half of the flume's profile bin
@@ -26,7 +26,7 @@ def flat_bed(x) -> float:
     return 0.0
 
 
-class Gauges:
+class Gauges(Probe):
     def __init__(self, x_levels, points, physics, bed_at, interval=0.01):
         self.x_levels = tuple(float(x) for x in x_levels)
         self.points = tuple((float(x), float(y)) for x, y in points)
@@ -61,7 +61,7 @@ class Gauges:
                     values += [np.nan] * 3
             self.point_rows.append((t, *values))
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         out_dir = Path(out_dir)
         if not self.rows:
             return {}
@@ -105,6 +105,4 @@ class Gauges:
             ax.set_ylabel("u [m/s]")
             ax.legend(fontsize=8, ncol=3)
         axes[-1, 0].set_xlabel("t [s]")
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=100)
-        plt.close(fig)
+        save_figure(fig, path, dpi=100)

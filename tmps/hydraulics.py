@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from tmps import regime
-from tmps.files import atomic_path
 from tmps.kinds import Kind
-from tmps.probes import BODY_N_RATIO, write_csv
+from tmps.output.files import write_csv, write_npz
+from tmps.probes import BODY_N_RATIO, Probe
 from tmps.regime import BIN
 from tmps.simulation import StopSimulation
 from tmps.tailwater import TailwaterController
@@ -204,7 +204,7 @@ class Level:
         return whole
 
 
-class FlumeMonitor:
+class FlumeMonitor(Probe):
     interval = 0.01  # sampling period [s]
 
     def __init__(self, p, physics, inflow, geometry, crest, plate_ids, plate_builder, weir_box):
@@ -303,7 +303,7 @@ class FlumeMonitor:
                 "t_steady_s": level.t_steady, "average_from_s": w.t0, "average_window_s": w.t1 - w.t0,
                 "q_out_over_q_in": removed * self.p.l0**2 / t_avg / self.q_in}
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         out_dir = Path(out_dir)
         p, meter, level = self.p, self.meter, self.level
         log = self.controller.log if self.controller is not None else []
@@ -324,8 +324,8 @@ class FlumeMonitor:
         observed = [(lv, lv.observation()) for lv in self.levels]
         observed = [(lv, whole) for lv, whole in observed if whole is not None and whole.samples > 0]
         regimes = [self.level_regime(lv, whole) for lv, whole in observed]
-        if len(self.levels) > 1 or p.h_out_levels:
-            out["levels"] = [{**self.level_figures(lv, whole), "regime": r} for (lv, whole), r in zip(observed, regimes)]
+        out["levels"] = [{**self.level_figures(lv, whole), "regime": r} for (lv, whole), r in zip(observed, regimes)]
+        if len(self.levels) > 1 or p.h_out_levels:  # a run of several targets: a table and a figure of each
             self.write_levels(out_dir, out["levels"], [whole for _, whole in observed])
         steady = bool(observed) and observed[-1][0] is level
         window = observed[-1][1] if steady else Window.joined(list(self.recent)) if self.recent else None
@@ -339,9 +339,8 @@ class FlumeMonitor:
         write_csv(out_dir / "profile.csv", ["x_cm", "surface_cm", "depth_cm"],
                   [(f"{100 * a:.1f}", f"{100 * b:.3f}", f"{100 * (b - c):.3f}") for a, b, c in zip(x, eta, bed)])
         xc, yc = meter.cell_centres
-        with atomic_path(out_dir / "velocity.npz") as tmp:
-            np.savez_compressed(tmp, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v, samples=window.samples, steady=steady,
-                                window_s=np.array([window.t0, window.t1]))
+        write_npz(out_dir / "velocity.npz", compressed=True, x_m=xc, y_m=yc, u_m_per_s=u, v_m_per_s=v,
+                  samples=window.samples, steady=steady, window_s=np.array([window.t0, window.t1]))
         if steady:
             verdict = regimes[-1]
         else:  # no observation: the last window's average alone

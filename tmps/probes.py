@@ -1,35 +1,19 @@
 """Probes: measurements taken from particle snapshots on a schedule of simulated time.
 
-Each probe has ``interval`` (simulated seconds between samples), ``sample(sim, snapshot)`` and
-``finish(out_dir) -> dict``, which writes the probe's files and returns its figures for the summary.
-``sim`` is the running Simulation (its solver's time, ledger, ...); ``snapshot`` a host copy of the
-live particles.
+Each probe derives from ``Probe``: ``interval`` (simulated seconds between samples),
+``sample(sim, snapshot)`` and ``write(out_dir) -> dict``, which writes the probe's files and returns
+its figures for the summary. ``sim`` is the running Simulation (its solver's time, ledger, ...);
+``snapshot`` a host copy of the live particles. The simulation loop drives a probe as a callback
+(``Probe.__call__`` on its schedule, ``finish`` after the last step).
 """
-import csv
 from importlib import resources
 import math
 from pathlib import Path
 
 import numpy as np
 
-from tmps.files import atomic_path
 from tmps.kinds import Kind
-
-
-def write_csv(path: Path, header, rows) -> None:
-    """Write atomically: a half-written file never replaces a finished one."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(header)
-        writer.writerows(rows)
-
-
-def write_records(path: Path, rows, float_format: str = ".6g") -> None:
-    """Rows of dicts as CSV, atomically: a column per key in the order first seen, floats in
-    ``float_format``, a missing value or None empty."""
-    header = list(dict.fromkeys(key for row in rows for key in row))
-    write_csv(path, header, [[format(v, float_format) if isinstance(v, float) else v
-                              for v in (row.get(key) for key in header)] for row in rows])
+from tmps.output.files import write_csv
 
 
 def load_reference(name: str) -> np.ndarray:
@@ -39,7 +23,26 @@ def load_reference(name: str) -> np.ndarray:
     return np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
 
 
-class PressureProfile:
+class Probe:
+    """A measurement as a callback of the simulation loop: sampled on its schedule from the
+    snapshot the callbacks of a step share, its files written into the run's folder at the end."""
+
+    interval = 0.01  # simulated seconds between samples
+
+    def __call__(self, sim) -> None:
+        self.sample(sim, sim.snapshot())
+
+    def sample(self, sim, snap) -> None:
+        raise NotImplementedError
+
+    def finish(self, sim) -> dict:
+        return self.write(Path(sim.out_dir))
+
+    def write(self, out_dir: Path) -> dict:
+        return {}
+
+
+class PressureProfile(Probe):
     """Hydrostatic check against rho g (H - z), averaged over samples taken from ``average_from`` on.
 
     Bed pressure: the normal force the water exerts on the floor's wall particles in the middle half
@@ -91,7 +94,7 @@ class PressureProfile:
     def exact(self, z):
         return self.rho * self.g * (self.depth - np.asarray(z))
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         if not self.bed:
             return {"pressure_samples": 0}
         z = (np.arange(self.n_layers) + 0.5) * self.l0
@@ -127,7 +130,7 @@ class PressureProfile:
 BODY_N_RATIO = 0.5  # water-body particles: n / n0 at least this, half a bulk particle's neighbourhood
 
 
-class SurgeFront:
+class SurgeFront(Probe):
     """Dam-break surge front against Koshizuka & Oka (1996), with x measured from the tank's left wall.
 
     T = t sqrt(2 g / L), Z = x_front / L. The front is the leading edge (particle centre + l0/2) of
@@ -173,7 +176,7 @@ class SurgeFront:
         sim = np.interp(times, self.T, self.Z)
         return times, sim, z_mps, sim / z_mps - 1.0
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         write_csv(out_dir / "front.csv", ["T", "Z", "Z_leading"],
                   [(f"{a:.5f}", f"{b:.5f}", f"{c:.5f}") for a, b, c in zip(self.T, self.Z, self.Z_leading)])
         if len(self.T) < 2:
@@ -194,7 +197,7 @@ class SurgeFront:
         return out
 
 
-class EnergyBudget:
+class EnergyBudget(Probe):
     """Energy of the fluid per unit depth and the particle ledger, at every sample.
 
     Kinetic plus potential E = sum m (|u|^2 / 2 + g y), m = rho l0^2; and the elastic energy the
@@ -219,7 +222,7 @@ class EnergyBudget:
         self.rows.append((sim.solver.time, kinetic, potential, elastic))
         self.ledger_ok &= sim.solver.ledger()["balanced"]
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         write_csv(out_dir / "energy.csv", ["t_s", "kinetic_J_per_m", "potential_J_per_m", "elastic_J_per_m"],
                   [(f"{t:.5f}", f"{k:.6g}", f"{p:.6g}", f"{e:.6g}") for t, k, p, e in self.rows])
         if not self.rows:
@@ -237,7 +240,7 @@ class EnergyBudget:
                 "ledger_balanced_at_every_sample": self.ledger_ok}
 
 
-class ChannelProfile:
+class ChannelProfile(Probe):
     """Start-up of plane Poiseuille flow between two walls a ``gap`` apart, driven by a body force
     g_x from rest, against the series solution:
 
@@ -279,7 +282,7 @@ class ChannelProfile:
         self.rows.append((t, error, float(mean.max()), float(exact.max())))
         self.last = (t, mean, exact)
 
-    def finish(self, out_dir: Path) -> dict:
+    def write(self, out_dir: Path) -> dict:
         write_csv(out_dir / "channel_error.csv", ["t_s", "rms_error_over_u_centre", "u_max_m_per_s", "u_max_exact_m_per_s"],
                   [(f"{t:.5f}", f"{e:.6g}", f"{u:.6g}", f"{x:.6g}") for t, e, u, x in self.rows])
         if not self.rows:

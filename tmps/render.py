@@ -1,9 +1,8 @@
 """Headless rendering: a Taichi kernel draws particles coloured by speed into an image field;
-frames stream into an H.264 MP4 as the run goes. No window or display is used.
+the frames stream into an H.264 MP4 as the run goes (``tmps.output.video``). No window or display is used.
 
 Colour map: viridis (perceptually uniform), 17 samples of matplotlib's table, linearly interpolated.
 """
-from pathlib import Path
 
 import numpy as np
 import taichi as ti
@@ -125,32 +124,3 @@ class Renderer:
         ImageDraw.Draw(img).text((8, self.view_height + 13), f"t = {t:7.3f} s", fill=(0, 0, 0),
                                  font=_font(15), anchor="lm")
         return np.array(img)
-
-
-class VideoWriter:
-    """Streams frames into an H.264 (yuv420p) MP4. The file appears under its final name only when
-    closed, so an earlier finished video is never replaced by a half-written one."""
-
-    def __init__(self, path: Path, fps: float):
-        import imageio.v2 as imageio
-
-        self.path = Path(path)
-        self.partial = self.path.with_name("." + self.path.stem + ".partial.mp4")
-        self.writer = imageio.get_writer(self.partial, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                         pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error",
-                                         output_params=["-movflags", "+faststart"])
-        self.frames = 0
-
-    def write(self, frame: np.ndarray) -> None:
-        self.writer.append_data(frame)
-        self.frames += 1
-
-    def close(self) -> None:
-        if self.writer is None:
-            return
-        self.writer.close()
-        self.writer = None
-        if self.frames:
-            self.partial.replace(self.path)
-        else:
-            self.partial.unlink(missing_ok=True)

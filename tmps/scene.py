@@ -11,7 +11,7 @@ from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import Collision, Effect, Gravity, PressureSmoothing, TimeStepGuard, Viscosity
+from tmps.effects import Collision, Effect, Gravity, PressureSmoothing, TimeStepGuard, Turbulence, Viscosity
 from tmps.errors import InputError, require
 from tmps.geometry import Box, ParticleSet, dummy_layers_for
 from tmps.weights import lattice_constants
@@ -44,6 +44,8 @@ class SceneParams:
     pressure_smoothing: bool = False  # PressureSmoothing: P blended with its neighbourhood's mean after (9)
     smoothing_alpha: float = 1.0  # its blend, in (0, 1]
     smoothing_self_weight: float = 1.0  # its own particle's weight, in mean lattice neighbours
+    turbulence: bool = False  # Turbulence: Smagorinsky's sub-particle-scale eddy viscosity in (4)
+    smagorinsky: float = 0.12  # its constant C_s, in (0, 0.5]
 
     def __post_init__(self):
         require(self.l0 > 0, "l0", self.l0, "particle spacing must be > 0 m")
@@ -66,6 +68,9 @@ class SceneParams:
         if self.time_step_guard != "off":
             TimeStepGuard(mode=self.time_step_guard)
         self.smoothing()
+        Turbulence(smagorinsky=self.smagorinsky)
+        require(not self.turbulence or self.viscosity, "turbulence", self.turbulence,
+                "the eddy viscosity acts through the viscous term (4): it needs viscosity=true")
 
     def smoothing(self) -> PressureSmoothing:
         return PressureSmoothing(alpha=self.smoothing_alpha, self_weight=self.smoothing_self_weight)
@@ -81,6 +86,8 @@ class SceneParams:
             named.append(TimeStepGuard(mode=self.time_step_guard))
         if self.pressure_smoothing:
             named.append(self.smoothing())
+        if self.turbulence:
+            named.append(Turbulence(smagorinsky=self.smagorinsky))
         return tuple(named) + tuple(extra)
 
 

@@ -8,6 +8,13 @@ the time: each schedule says how many steps must pass before it can be due (``st
 knowing that no step is longer than the scene's dt. The callbacks run at exactly the steps they
 would if they were asked after every step, and a time step held on the device (a time-step guard)
 is read only there.
+
+A callback is a function of the simulation, or an object (a probe, an output writer, the
+diagnostics) that may also have ``initialize(sim)``, called once before the first step of the run,
+and ``finish(sim) -> dict``, called by ``Simulation.finish`` after the last step with the run's
+status set; the dicts are the figures of the summary (a ``section`` keeps a callback's figures
+under its own key, as the probes' under "probes"), and a callback's ``files`` names what it wrote.
+All callbacks due at one step share one host copy of the particles: ``sim.snapshot()``.
 """
 import math
 import signal
@@ -66,25 +73,44 @@ def steps_until_time(sim, t: float) -> int:
     return max(1, math.ceil((t - sim.solver.time) / dt_max - 0.5 - STEP_SLACK))
 
 class Callback:
-    def __init__(self, name, schedule, func):
-        self.name, self.schedule, self.func = name, schedule, func
+    def __init__(self, name, schedule, func, section=None):
+        self.name, self.schedule, self.func, self.section = name, schedule, func, section
+
+    def initialize(self, sim) -> None:
+        hook = getattr(self.func, "initialize", None)
+        if hook is not None:
+            hook(sim)
+
+    def finish(self, sim) -> dict:
+        hook = getattr(self.func, "finish", None)
+        return (hook(sim) or {}) if hook is not None else {}
 
 
 class Simulation:
-    def __init__(self, solver, t_end: float, solids=()):
+    def __init__(self, solver, t_end: float, solids=(), out_dir=None):
         self.solver = solver
         self.t_end = float(t_end)
+        self.out_dir = out_dir  # where the callbacks write their files
         self.callbacks = []
         self.wall_time = 0.0
         self.status = "not started"
         self.stop_details = {}
         self.solids = list(solids)  # Boxes no fluid may enter; a moving structure updates its own
+        self.initialized = False
+        self._snapshot_step, self._snapshot = -1, None
 
-    def add(self, name: str, schedule, func) -> None:
-        self.callbacks.append(Callback(name, schedule, func))
+    def add(self, name: str, schedule, func, section: str = None) -> None:
+        """``schedule`` None: the callback has only its initialize and finish hooks."""
+        self.callbacks.append(Callback(name, schedule, func, section))
+
+    def snapshot(self) -> dict:
+        """The live particles on the host, copied once per step for every callback that asks."""
+        if self._snapshot_step != self.solver.steps or self._snapshot is None:
+            self._snapshot_step, self._snapshot = self.solver.steps, self.solver.state.snapshot()
+        return self._snapshot
 
     def schedules(self) -> dict:
-        return {cb.name: cb.schedule for cb in self.callbacks}
+        return {cb.name: cb.schedule for cb in self.callbacks if cb.schedule is not None}
 
     def restore_schedules(self, schedules: dict) -> None:
         for cb in self.callbacks:
@@ -92,14 +118,33 @@ class Simulation:
                 cb.schedule = schedules[cb.name]
 
     def _run_callbacks(self) -> None:
+        self._snapshot = None
         for cb in self.callbacks:
-            if cb.schedule.due(self):
+            if cb.schedule is not None and cb.schedule.due(self):
                 cb.func(self)
 
     def steps_to_next_check(self) -> int:
         """Steps the solver may take before a callback can be due or the run can end."""
-        waits = [cb.schedule.steps_until(self) if hasattr(cb.schedule, "steps_until") else 1 for cb in self.callbacks]
+        waits = [cb.schedule.steps_until(self) if hasattr(cb.schedule, "steps_until") else 1
+                 for cb in self.callbacks if cb.schedule is not None]
         return min([MOST_STEPS_UNCHECKED, steps_until_time(self, self.t_end), *waits])
+
+    def initialize(self) -> None:
+        """The callbacks' initialize hooks, once (``run`` calls it)."""
+        if not self.initialized:
+            self.initialized = True
+            for cb in self.callbacks:
+                cb.initialize(self)
+
+    def finish(self) -> dict:
+        """The callbacks' finish hooks, in the order they were added. Returns the summary's figures:
+        {section: {...}} with the top level under None, and "files", what the callbacks wrote."""
+        out = {None: {}, "files": []}
+        for cb in self.callbacks:
+            figures = cb.finish(self)
+            out.setdefault(cb.section, {}).update(figures)
+            out["files"] += list(getattr(cb.func, "files", ()))
+        return out
 
     @property
     def total_steps(self) -> int:
@@ -128,6 +173,7 @@ class Simulation:
         main_thread = threading.current_thread() is threading.main_thread()
         previous = signal.signal(signal.SIGINT, request_stop) if main_thread else None
         try:
+            self.initialize()
             if not resumed:
                 self._run_callbacks()
             while not self.done() and not interrupted:

@@ -38,7 +38,7 @@ from tmps.weights import w, w_grad
 DIM = 2
 SKIN_OVER_L0 = 0.5  # neighbour-list skin, in units of l0: lists hold while moves stay below half of it
 PARKED_Y = 1.0e5  # where a removed particle waits for the next build [m]: beyond every r_e + skin
-HOST_HOOKS = (("after_predict", "after the prediction"), ("at_rstar", "at r*"),
+HOST_HOOKS = (("before_predict", "before the prediction"), ("after_predict", "after the prediction"), ("at_rstar", "at r*"),
               ("after_pressure", "after the pressure"))  # the effects' host code in the step, and where it runs
 FLUID_STEP_DRAIN = 100  # steps between host reads of the device's fluid particle-step count
 
@@ -86,6 +86,11 @@ class Solver:
         self.on_corrected = self.runtimes_with("corrected_particle")
         self.on_end_of_step = self.runtimes_with("end_of_step")
         self.guard = self.runtime("time_step_guard")
+        viscous_pairs = self.runtimes_with("pair_viscosity")
+        if len(viscous_pairs) > 1:
+            raise ValueError(f"effects: at most one sets the pair viscosity of (4), not {[rt.name for rt in viscous_pairs]}")
+        self.pair_viscosity = viscous_pairs[0] if viscous_pairs else None
+        self.viscous_pairs = self.pair_viscosity is not None  # static in the kernels
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
@@ -160,8 +165,11 @@ class Solver:
     @ti.func
     def _laplacian_term(self, i, j, rij, r, inv_r):
         # walls have zero velocity (no-slip); dummies take no part
-        return ti.select(self.particles[j].kind != DUMMY, w(r, inv_r, self.re), 0.0) * \
+        term = ti.select(self.particles[j].kind != DUMMY, w(r, inv_r, self.re), 0.0) * \
             (self.particles[j].v - self.particles[i].v)  # eq. (4), before its coefficient
+        if ti.static(self.viscous_pairs):
+            term *= self.pair_viscosity.pair_viscosity(i, j)  # the pair's viscosity in place of nu
+        return term
 
     @ti.func
     def _pressure_gradient_term(self, i, j, rij, r, inv_r):
@@ -188,7 +196,10 @@ class Solver:
             for i in range(self.state.n_live[None]):
                 if self.particles[i].kind == FLUID:
                     lap = self.grid.neighbour_sum(lists, self.particles, i, self._laplacian_term, ti.math.vec2(0.0))
-                    self.acc[i] = self.nu * self.lap_coeff * lap
+                    if ti.static(not self.viscous_pairs):
+                        self.acc[i] = self.nu * self.lap_coeff * lap
+                    else:  # the viscosity is in the pairs' terms
+                        self.acc[i] = self.lap_coeff * lap
         self.grid.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
@@ -249,6 +260,8 @@ class Solver:
         st = self.stages
         if not self.lists_hold():
             st.rebuild()  # lists for the Laplacian at r^n
+        for hook in st.before_predict:
+            hook()
         self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
         for hook in st.after_predict:
             hook()

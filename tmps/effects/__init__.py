@@ -11,6 +11,7 @@ from tmps.effects.outflow import Outflow
 from tmps.effects.periodic import Periodic
 from tmps.effects.pressure_smoothing import PressureSmoothing
 from tmps.effects.time_step_guard import TimeStepGuard
+from tmps.effects.turbulence import Turbulence
 
 __all__ = ["Effect", "EffectRuntime", "Collision", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
-           "PressureSmoothing", "TimeStepGuard"]
+           "PressureSmoothing", "TimeStepGuard", "Turbulence"]

@@ -9,6 +9,10 @@ scene does not name allocates no field and compiles no code.
 A runtime (``EffectRuntime``) allocates its fields in its constructor and contributes at these
 points of ``Solver.step`` (each is None unless the runtime defines it):
 
+- ``before_predict()``: host code launching the effect's kernels at r^n, once the neighbour lists
+  hold, before the prediction (e.g. an eddy viscosity from the velocity gradient);
+- ``pair_viscosity(i, j)``: ``ti.func``, the kinematic viscosity of the pair (i, j) in the
+  Laplacian (4) in place of nu (at most one effect: the turbulence model);
 - ``predict_particle(i, kind, dt)``: ``ti.func``, inside the prediction kernel, for every live
   particle after the core has moved the fluid to u*, r*; ``kind`` is the particle's kind before the step;
 - ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow);
@@ -44,6 +48,8 @@ class Effect:
 
 
 class EffectRuntime:
+    before_predict = None
+    pair_viscosity = None
     predict_particle = None
     after_predict = None
     at_rstar = None

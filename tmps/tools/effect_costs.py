@@ -6,7 +6,7 @@ The scene is the plunging-jet flume (scenes/plunging.py) from its start. The ref
 solver with the scene's own effects (gravity, viscosity, inflow, outflow) and the blow-up checks,
 without probes or video. Each variant changes one thing: viscosity or inflow and outflow off
 (their cost is the reference's time less the variant's), collision, the time-step guard, the
-pressure smoothing, the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's). Each measurement is a
+pressure smoothing, SPS turbulence, the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's). Each measurement is a
 fresh process that steps ``warmup`` steps (kernels compile), then times ``steps`` steps; the
 variants take turns for ``rounds`` rounds, so that the machine's drift spreads over all of them,
 and the medians are compared.
@@ -24,6 +24,7 @@ import tempfile
 import time
 
 from tmps.effects import Inflow, Outflow
+from tmps.output.files import write_json, write_text
 from tmps.scene import SCENES_DIR
 
 
@@ -47,6 +48,7 @@ VARIANTS = (
     Variant("collision", "collision model", ("collision=true",)),
     Variant("time-step guard", "time-step guard (adapt)", ("time_step_guard=adapt",)),
     Variant("pressure smoothing", "pressure smoothing after (9)", ("pressure_smoothing=true",)),
+    Variant("turbulence", "SPS turbulence (Smagorinsky eddy viscosity)", ("turbulence=true",)),
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
     Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
@@ -79,8 +81,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
         status = sim.run()
         ti.sync()
         elapsed = time.perf_counter() - t0
-        if run.writer is not None:
-            run.writer.close()
+        sim.finish()
     timed = solver.steps - start_steps
     return {"variant": variant.name, "status": status, "steps": timed, "fluid": fluid,
             "s_per_step": elapsed / max(timed, 1)}
@@ -163,13 +164,9 @@ def main(argv=None) -> int:
     result = measure_all(args.l0, args.steps, args.warmup, args.rounds, args.arch)
     print(table(result))
     if args.out is not None:
-        from tmps.files import atomic_path
-
         args.out.mkdir(parents=True, exist_ok=True)
-        with atomic_path(args.out / "effect_costs.json") as tmp:
-            tmp.write_text(json.dumps(result, indent=2) + "\n")
-        with atomic_path(args.out / "effect_costs.md") as tmp:
-            tmp.write_text(table(result) + "\n")
+        write_json(args.out / "effect_costs.json", result)
+        write_text(args.out / "effect_costs.md", table(result) + "\n")
     return 0
 
 

@@ -28,8 +28,7 @@ import numpy as np
 
 from tmps import regime
 from tmps.errors import InputError
-from tmps.files import atomic_path
-from tmps.probes import write_records
+from tmps.output.files import save_figure, write_records, write_text
 from tmps.scene import load_scene
 from tmps.tools.sweep import sweep
 
@@ -75,14 +74,7 @@ def rows_of(name: str, run_dir: Path) -> list:
     summary = json.loads(path.read_text())
     probes = summary["probes"]
     params = summary["params"]
-    if "levels" in probes:
-        levels = probes["levels"]
-    elif probes.get("steady"):
-        levels = [{"h_out_target_m": probes["h_out_target_m"], "h_out_m": probes["h_out_m"], "crest_m": probes["crest_m"],
-                   "t_start_s": 0.0, "t_crest_frozen_s": probes["t_crest_frozen_s"],
-                   "average_from_s": probes["average_from_s"], "regime": probes["regime"]}]
-    else:
-        levels = []
+    levels = probes.get("levels", [])  # every observed level, one for a single-target run
     branch = name if name in ("rising", "falling") else f"pool {100 * params['h_init']:g} cm"
     rows = []
     for k, lv in enumerate(levels):
@@ -94,7 +86,8 @@ def rows_of(name: str, run_dir: Path) -> list:
                         for s in regime.STATES},
                      **{key: r.get(key) for key in LAYER_KEYS},
                      "crest_m": lv["crest_m"], "t_start_s": lv["t_start_s"], "t_crest_frozen_s": lv["t_crest_frozen_s"],
-                     "observed_from_s": lv["average_from_s"], "l0_m": params["l0"]})
+                     "observed_from_s": lv["average_from_s"], "l0_m": params["l0"], "v_in_m_per_s": params["v_in"],
+                     "q_in_m2s": probes["q_in_m2s"]})
     return rows
 
 
@@ -112,8 +105,7 @@ def write_table(rows: list, out: Path) -> None:
                      f"{num(regime.NEAR_BED_U_KEY, '.3f')} | {num(regime.UPPER_U_KEY, '.3f')} | "
                      f"{num(regime.MIN_BED_U_KEY, '.3f')} | {r['surface_crest_count']} | "
                      f"{num('froude_at_station', '.2f')} |")
-    with atomic_path(out / "regime_map.md") as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
+    write_text(out / "regime_map.md", "\n".join(lines) + "\n")
 
 
 def plot(rows: list, out: Path) -> None:
@@ -142,10 +134,11 @@ def plot(rows: list, out: Path) -> None:
         if any(r["verdict"] == verdict for r in rows):
             top.scatter([], [], color=colour, edgecolor="k", label=verdict)
     top.legend(fontsize=7, loc="center right", framealpha=0.9)
-    top.set_title("Regime below the 10 cm drop against the tailwater depth at the station (q = 400 cm²/s)")
+    top.set_title(f"Regime below the drop against the tailwater depth at the station (q = {1e4 * rows[0]['q_in_m2s']:.0f} cm²/s)")
+    margin = regime.MARGIN * rows[0]["v_in_m_per_s"]  # the rule's margin, a fraction of v_in
     bottom.axhline(0.0, color="0.5", lw=0.8)
-    bottom.axhline(regime.MARGIN * 0.8, color="0.5", lw=0.8, ls=":")
-    bottom.axhline(-regime.MARGIN * 0.8, color="0.5", lw=0.8, ls=":")
+    bottom.axhline(margin, color="0.5", lw=0.8, ls=":")
+    bottom.axhline(-margin, color="0.5", lw=0.8, ls=":")
     bottom.set_ylabel(f"upper-layer u - near-bed u [m/s]\n(x = {_span(regime.REACH)}; dotted: ±margin)")
     bottom.set_xlabel("tailwater depth at x = 100 cm [cm]")
     bottom.legend(fontsize=7)
@@ -160,9 +153,7 @@ def plot(rows: list, out: Path) -> None:
     for name, depth in PAPER_SIMULATION.items():
         top.text(100 * depth, -0.6, f" paper's MPS {name} {100 * depth:.2f} cm", fontsize=7, color="tab:green",
                  rotation=90, va="bottom")
-    with atomic_path(out / "regime_map.png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "regime_map.png", dpi=110)
 
 
 def collect(names, out: Path) -> list:

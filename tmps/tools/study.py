@@ -7,7 +7,7 @@ answers, and write a table and a plot.
 Knobs: particle spacing l0 (levels each half the last, Δt scaled with l0 so that the acoustic
 Courant number c Δt / l0 stays fixed), Δt at the base l0, sound speed c (Δt scaled with 1/c, so the
 Mach number changes at a fixed Courant number), precision (f32, f64) and the stabilising effects
-(collision, time-step guard). Problems and their error measures are in PROBLEMS. Every point is a
+(collision, time-step guard, pressure smoothing, SPS turbulence). Problems and their error measures are in PROBLEMS. Every point is a
 fresh ``python -m tmps`` process; its wall time, particle-steps per second and peak memory come from
 its summary.json. ``--quick`` runs a few coarse points in a few minutes (tests/test_study.py).
 Writes OUT/accuracy_cost.md, OUT/accuracy_cost.png, OUT/study.json and each run under OUT/runs/.
@@ -18,13 +18,12 @@ import json
 import math
 import os
 from pathlib import Path
-import subprocess
 import sys
 import time
 
 import numpy as np
 
-from tmps.files import atomic_path
+from tmps.output.files import save_figure, write_json, write_text
 from tmps.scene import SCENES_DIR
 
 
@@ -125,6 +124,8 @@ def plan(problems, quick: bool) -> list:
                                 base + (f"dt={pr.dt:g}", "time_step_guard=adapt")))
             points.append(Point(name, "effects", "pressure smoothing",
                                 base + (f"dt={pr.dt:g}", "pressure_smoothing=true")))
+            points.append(Point(name, "effects", "turbulence (SPS)",
+                                base + (f"dt={pr.dt:g}", "viscosity=true", "turbulence=true")))
     return points
 
 
@@ -204,32 +205,33 @@ def flume_errors(points: list) -> dict:
     return out
 
 
-def run_point(point: Point, out: Path, arch: str, log=print) -> None:
-    pr = PROBLEMS[point.problem]
-    run_dir = out / "runs" / point.problem / point.key
-    cmd = [sys.executable, "-m", "tmps", str(SCENES_DIR / pr.scene), "--no-video", "--out", str(run_dir),
-           "--arch", arch]
-    for s in pr.base + point.sets:
-        cmd += ["--set", s]
-    if point.fp64:
-        cmd.append("--fp64")
-    t0 = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    process_s = time.perf_counter() - t0
-    if done.returncode not in (0, 3) or not (run_dir / "summary.json").exists():
-        raise RuntimeError(f"study point {point.problem} {point.label} failed (exit {done.returncode}):\n"
-                           f"{' '.join(cmd)}\n{done.stderr[-2000:]}")
-    with atomic_path(run_dir / "point.json") as tmp:
-        tmp.write_text(json.dumps({"process_s": process_s, "command": " ".join(cmd[1:])}) + "\n")
-    load_point(point, out)
-    err = point.result["error"]
-    log(f"  {point.problem:10s} {point.knob:9s} {point.label:18s} error {fmt(err, '.4g'):>8} "
-        f"run {point.result['summary']['wall_time_s']:7.1f} s  ({point.result['summary']['status']})")
+def run_points(points: list, out: Path, arch: str, rerun: bool = True, log=print) -> None:
+    """Run the points, a sweep (``tmps.tools.sweep``) per problem, one point at a time so that no
+    point's wall time is shared with another's; each a fresh ``python -m tmps`` process under
+    OUT/runs/<problem>/points/<point>. A failed point stops the study with its error."""
+    from tmps.tools.sweep import sweep
+
+    for name in dict.fromkeys(p.problem for p in points):
+        pr = PROBLEMS[name]
+        mine = [p for p in points if p.problem == name]
+        named = {p.key: {**dict(s.split("=", 1) for s in p.sets), **({"fp64": "true"} if p.fp64 else {})}
+                 for p in mine}
+        rows = sweep(SCENES_DIR / pr.scene, sets=pr.base, jobs=1, out=out / "runs" / name, arch=arch, points=named,
+                     rerun=rerun, log=lambda line: None)
+        failed = [r for r in rows if r["status"] == "failed"]
+        if failed:
+            raise RuntimeError(f"study: {len(failed)} point(s) of {name} failed: "
+                               + "; ".join(f"{r.get('error')}" for r in failed))
+        for point in mine:
+            load_point(point, out)
+            err = point.result["error"]
+            log(f"  {point.problem:10s} {point.knob:9s} {point.label:18s} error {fmt(err, '.4g'):>8} "
+                f"run {point.result['summary']['wall_time_s']:7.1f} s  ({point.result['summary']['status']})")
 
 
 def load_point(point: Point, out: Path) -> bool:
     """Read a finished point's summary.json and point.json from OUT/runs; False if it has none."""
-    run_dir = out / "runs" / point.problem / point.key
+    run_dir = out / "runs" / point.problem / "points" / point.key
     if not ((run_dir / "summary.json").exists() and (run_dir / "point.json").exists()):
         return False
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -428,9 +430,7 @@ def plot(by_problem: dict, flume: dict, path: Path) -> None:
     for ax in list(axes.flat)[len(names):]:
         ax.axis("off")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def machine_description() -> str:
@@ -469,14 +469,12 @@ def main(argv=None) -> int:
     print(f"tmps.tools.study: {len(points)} runs{'' if args.no_costs else ' and the effect costs'}; results in {args.out}/")
     t0 = time.perf_counter()
     costs_path = args.out / "effect_costs.json"
-    for point in points:
-        if (args.report or args.resume) and load_point(point, args.out):
-            continue
-        if args.report:
-            print(f"tmps.tools.study: error: --report: {args.out}/runs has no run of {point.problem} {point.label}",
-                  file=sys.stderr)
-            return 2
-        run_point(point, args.out, args.arch)
+    todo = [p for p in points if not ((args.report or args.resume) and load_point(p, args.out))]
+    if args.report and todo:
+        print(f"tmps.tools.study: error: --report: {args.out}/runs has no run of {todo[0].problem} {todo[0].label}",
+              file=sys.stderr)
+        return 2
+    run_points(todo, args.out, args.arch, rerun=not args.resume)
     costs = {}
     if not args.no_costs:
         if (args.report or args.resume) and costs_path.exists():
@@ -489,8 +487,7 @@ def main(argv=None) -> int:
 
             costs = measure_all(0.01, 300, 20, 1, args.arch) if args.quick else \
                 measure_all(0.005, 2000, 100, 3, args.arch)
-            with atomic_path(costs_path) as tmp:
-                tmp.write_text(json.dumps(costs, indent=2) + "\n")
+            write_json(costs_path, costs)
     by_problem, flume = rows_of(points)
     text, orders = markdown(by_problem, flume, costs, machine_description(), command)
     total = time.perf_counter() - t0
@@ -499,14 +496,12 @@ def main(argv=None) -> int:
         total = json.loads(previous.read_text()).get("total_s", total)
     text += f"\nThe whole study took {total / 60:.1f} minutes{' (the runs it reports)' if args.report else ''}.\n"
     args.out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(args.out / "accuracy_cost.md") as tmp:
-        tmp.write_text(text)
+    write_text(args.out / "accuracy_cost.md", text)
     plot(by_problem, flume, args.out / "accuracy_cost.png")
     record = {"command": command, "machine": machine_description(), "total_s": total, "orders": orders,
               "rows": by_problem, "flume": flume, "effect_costs": costs,
               "points": [{k: v for k, v in asdict(p).items() if k != "result"} for p in points]}
-    with atomic_path(args.out / "study.json") as tmp:
-        tmp.write_text(json.dumps(record, indent=2, default=str) + "\n")
+    write_json(args.out / "study.json", record)
     print(text)
     return 0
 

@@ -4,7 +4,8 @@ Dask distributed cluster, collected into one table.
     python -m tmps.tools.sweep SCENE --grid name=v1,v2,... [--grid ...] [--set name=value ...]
         [--jobs N] [--scheduler ADDRESS] [--plot FIGURE] [--fp64] [--out DIR]
 
-Points are the product of the grids; each runs with the ``--set`` values and its own. Locally,
+Points are the product of the grids; each runs with the ``--set`` values and its own (a point's
+``fp64=true`` runs it in double precision: ``--grid fp64=false,true`` compares them). Locally,
 ``--jobs`` points run at once (default: the CPU count; timed studies want 1, since points side by
 side corrupt each other's wall times). With ``--scheduler`` (e.g. ``tcp://10.0.0.5:8786``) the
 points go to a Dask distributed cluster (``pip install -e '.[cluster]'``); each worker runs its point
@@ -25,8 +26,7 @@ import subprocess
 import sys
 import tempfile
 
-from tmps.files import atomic_path
-from tmps.probes import write_records
+from tmps.output.files import save_figure, write_json, write_records, write_text
 
 FIGURES = ("status", "simulated_time_s", "wall_time_s", "steps", "ns_per_particle_step", "peak_memory_MiB")
 
@@ -59,9 +59,9 @@ def command(scene, point: dict, sets, out_dir, fp64: bool, arch: str, checkpoint
         checkpoint = Path(out_dir) / "checkpoint.npz"
         if checkpoint.exists():  # a local point that was cut off: go on from where it was
             cmd += ["--resume", str(checkpoint)]
-    for s in list(sets) + [f"{k}={v}" for k, v in point.items()]:
+    for s in list(sets) + [f"{k}={v}" for k, v in point.items() if k != "fp64"]:
         cmd += ["--set", s]
-    if fp64:
+    if fp64 or str(point.get("fp64", "false")).lower() in ("true", "1", "yes"):
         cmd.append("--fp64")
     return cmd
 
@@ -70,6 +70,7 @@ def run_point(cmd: list, out_dir: str = None) -> dict:
     """Run one point (on this machine or a Dask worker); returns its summary, status and error.
     Without ``out_dir`` the point runs in a temporary folder (on a worker)."""
     import socket
+    import time
 
     holder = tempfile.TemporaryDirectory() if out_dir is None else None
     where = out_dir or holder.name
@@ -77,6 +78,7 @@ def run_point(cmd: list, out_dir: str = None) -> dict:
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         (Path(out_dir) / "command.txt").write_text(" ".join(cmd) + "\n")
+    t0 = time.perf_counter()
     try:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         if out_dir is not None:  # the run's own log, for a long point to be followed
@@ -90,7 +92,8 @@ def run_point(cmd: list, out_dir: str = None) -> dict:
         summary = json.loads(path.read_text()) if path.exists() else None
         errors = [ln for ln in lines if "error" in ln.lower()] or lines or ["no output"]
         error = None if done.returncode in (0, 3) and summary else errors[-1]
-        return {"summary": summary, "returncode": done.returncode, "error": error, "host": socket.gethostname()}
+        return {"summary": summary, "returncode": done.returncode, "error": error, "host": socket.gethostname(),
+                "process_s": time.perf_counter() - t0, "command": " ".join(cmd[1:])}
     finally:
         if holder is not None:
             holder.cleanup()
@@ -108,17 +111,22 @@ def figures_of(summary: dict) -> dict:
 
 
 def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = None, out: Path = Path("renders/sweep"),
-          fp64: bool = False, arch: str = "cpu", log=print, points: dict = None, checkpoint_every: float = None) -> list:
-    """Run the points not done yet and return the rows of the table (also written to OUT).
+          fp64: bool = False, arch: str = "cpu", log=print, points: dict = None, checkpoint_every: float = None,
+          rerun: bool = False) -> list:
+    """Run the points not done yet (``rerun``: all of them) and return the rows of the table (also
+    written to OUT).
 
     The points are the product of ``grid`` ({name: [values]}), or ``points`` ({folder name:
-    {name: value}}) for points that are no grid (the regime map's branches). Local points with
-    ``checkpoint_every`` write checkpoints and resume from them when rerun."""
+    {name: value}}) for points that are no grid (the regime map's branches, the study's points).
+    Local points with ``checkpoint_every`` write checkpoints and resume from them when rerun."""
     out = Path(out)
     named = points if points is not None else {point_key(p): p for p in points_of(grid)}  # folder -> point
     results, todo = {}, []
     for key, point in named.items():
         folder = out / "points" / key
+        if rerun:
+            for name in ("summary.json", "point.json", "checkpoint.npz"):
+                (folder / name).unlink(missing_ok=True)
         if (folder / "summary.json").exists():
             done = json.loads((folder / "point.json").read_text()) if (folder / "point.json").exists() else {}
             results[key] = {"summary": json.loads((folder / "summary.json").read_text()), "error": None,
@@ -134,10 +142,9 @@ def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = 
         entry = {"summary": result["summary"], "error": result["error"], "where": where}
         if result["summary"] is not None and result["error"] is None:
             if not (folder / "summary.json").exists():  # a worker's run: a local one wrote its own
-                with atomic_path(folder / "summary.json") as tmp:
-                    tmp.write_text(json.dumps(result["summary"], indent=2) + "\n")
-            with atomic_path(folder / "point.json") as tmp:
-                tmp.write_text(json.dumps({"where": where, "point": named[key]}) + "\n")
+                write_json(folder / "summary.json", result["summary"])
+            write_json(folder / "point.json", {"where": where, "point": named[key], "process_s": result.get("process_s"),
+                                               "command": result.get("command")}, indent=None)
         results[key] = entry
         log(f"  {key}: {'ok' if entry['error'] is None else 'failed: ' + entry['error']} ({where})")
 
@@ -189,8 +196,7 @@ def write_table(rows: list, names: list, out: Path) -> None:
     for r in rows:
         lines.append("| " + " | ".join(f"{r.get(k):.4g}" if isinstance(r.get(k), float) else str(r.get(k, ""))
                                        for k in shown) + " |")
-    with atomic_path(out / "sweep.md") as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
+    write_text(out / "sweep.md", "\n".join(lines) + "\n")
 
 
 def plot(rows: list, names: list, figure: str, out: Path) -> None:
@@ -212,9 +218,7 @@ def plot(rows: list, names: list, figure: str, out: Path) -> None:
     ax.set_xlabel(first)
     ax.set_ylabel(figure)
     ax.legend(fontsize=8)
-    with atomic_path(out / "sweep.png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "sweep.png", dpi=110)
 
 
 def main(argv=None) -> int:

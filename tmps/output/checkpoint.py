@@ -16,7 +16,7 @@ import zipfile
 import numpy as np
 
 from tmps.errors import InputError
-from tmps.files import atomic_path
+from tmps.output.files import write_npz
 
 FORMAT = "tmps-checkpoint-2"
 REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "particle_x", "particle_v", "particle_p",
@@ -29,8 +29,7 @@ def save(path: Path, scene, precision: str, solver_state: dict, callbacks) -> No
     meta = {"format": np.array(FORMAT), "scene": np.array(scene.name),
             "params": np.array(json.dumps(asdict(scene.params), sort_keys=True)), "precision": np.array(precision),
             "callbacks": np.frombuffer(pickle.dumps(callbacks), np.uint8)}
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, **meta, **solver_state)
+    write_npz(path, **meta, **solver_state)
 
 
 def load(path: Path, scene, precision: str):
@@ -63,3 +62,32 @@ def load(path: Path, scene, precision: str):
     except Exception as exc:  # a truncated or foreign pickle
         raise InputError(f"--resume {str(path)!r}: the checkpoint is damaged (callbacks: {exc})") from exc
     return data, callbacks
+
+
+class Checkpoints:
+    """A callback of the simulation loop: ``checkpoint.npz`` every ``every`` simulated seconds (None:
+    never) and at the end of a run that was not interrupted; after a blow-up, the state of the last
+    check that passed as ``last_good.npz``. ``callbacks()`` gives the state of the run's callbacks
+    to keep beside the solver's."""
+
+    def __init__(self, out_dir: Path, scene, precision: str, every: float, callbacks, diagnostics):
+        self.out_dir, self.scene, self.precision, self.every = Path(out_dir), scene, precision, every
+        self.callbacks, self.diagnostics = callbacks, diagnostics
+
+    def save(self, sim, name: str = "checkpoint.npz", state: dict = None) -> None:
+        save(self.out_dir / name, self.scene, self.precision, state or sim.solver.export_state(), self.callbacks())
+
+    def __call__(self, sim) -> None:
+        if sim.solver.steps:
+            self.save(sim)
+
+    @property
+    def files(self) -> list:
+        return [name for name in ("checkpoint.npz", "last_good.npz") if (self.out_dir / name).exists()]
+
+    def finish(self, sim) -> dict:
+        if sim.status.startswith("stopped: blow-up") and self.diagnostics.last_good is not None:
+            self.save(sim, "last_good.npz", self.diagnostics.last_good)
+        elif self.every and sim.status != "interrupted":
+            self.save(sim)
+        return {}

@@ -13,11 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from tmps.files import atomic_path
+from tmps.output.files import atomic_path, write_text
 from tmps.kinds import Kind
 
 
 class VtkWriter:
+    """A callback of the simulation loop, every ``every`` simulated seconds."""
+
     def __init__(self, out_dir: Path, every: float):
         self.out_dir = Path(out_dir)
         self.folder = self.out_dir / "vtk"
@@ -25,10 +27,15 @@ class VtkWriter:
         self.entries = []  # (time, file name)
         self.walls_key = None
 
-    def initialize(self) -> None:
+    @property
+    def files(self) -> list:
+        return ["particles.pvd"] if self.entries else []
+
+    def initialize(self, sim) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
 
-    def __call__(self, sim, snap: dict) -> None:
+    def __call__(self, sim) -> None:
+        snap = sim.snapshot()
         kind = snap["kind"]
         water = (kind == Kind.FLUID) | (kind == Kind.INFLOW)
         walls = (kind == Kind.WALL) | (kind == Kind.DUMMY)
@@ -61,8 +68,7 @@ class VtkWriter:
         lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
         lines += [f'    <DataSet timestep="{t:.6f}" part="0" file="vtk/{name}"/>' for t, name in self.entries]
         lines += ['    <DataSet timestep="0" part="1" file="vtk/walls.vtu"/>', "  </Collection>", "</VTKFile>"]
-        with atomic_path(self.out_dir / "particles.pvd") as tmp:
-            tmp.write_text("\n".join(lines) + "\n")
+        write_text(self.out_dir / "particles.pvd", "\n".join(lines) + "\n")
 
-    def finish(self) -> dict:
+    def finish(self, sim) -> dict:
         return {"vtk_snapshots": len(self.entries), "vtk_series": "particles.pvd" if self.entries else None}

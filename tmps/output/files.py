@@ -1,0 +1,68 @@
+"""Files written whole: each appears under its name only once it is complete (a temporary name
+beside it, renamed at the end), so an interrupted run never leaves a half-written output in place
+of a finished one. JSON, CSV (rows or records), NPZ, text, matplotlib figures and images."""
+import csv
+from contextlib import contextmanager
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+@contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path`` (same suffix, so writers pick the same format); it is
+    renamed to ``path`` when the block succeeds and removed when it fails."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        yield tmp
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_json(path: Path, data, indent: int = 2) -> None:
+    write_text(path, json.dumps(data, indent=indent, default=str) + "\n")
+
+
+def write_csv(path: Path, header, rows) -> None:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def write_records(path: Path, rows, float_format: str = ".6g") -> None:
+    """Rows of dicts as CSV: a column per key in the order first seen, floats in ``float_format``,
+    a missing value or None empty."""
+    header = list(dict.fromkeys(key for row in rows for key in row))
+    write_csv(path, header, [[format(v, float_format) if isinstance(v, float) else v
+                              for v in (row.get(key) for key in header)] for row in rows])
+
+
+def write_npz(path: Path, compressed: bool = False, **arrays) -> None:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        (np.savez_compressed if compressed else np.savez)(f, **arrays)
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> None:
+    """A matplotlib figure as PNG; the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+
+
+def save_image(array: np.ndarray, path: Path) -> None:
+    """An RGB array (rows top-down) as PNG."""
+    from PIL import Image
+
+    with atomic_path(path) as tmp:
+        Image.fromarray(array).save(tmp, format="png")

@@ -5,23 +5,16 @@ import pytest
 
 from tmps.effects import Gravity, PressureSmoothing
 from tmps.effects.pressure_smoothing import _lattice_neighbours
-from tmps.solver import Solver
 
-from helpers import lattice_block_scene
+from helpers import lattice_block_scene, solver_with_field
 
 
 def smoothed(pressures, record):
     """A perfect lattice block with the given pressures; the block's pressures after one smoothing."""
-    scene = lattice_block_scene(l0=0.01, size=0.1, effects=(Gravity(), record))
-    solver = Solver(scene)
-    n = len(scene.particles)
-    data = solver.particles.to_numpy()
-    x = data["x"][:n].astype(np.float64)  # in the solver's memory order (sorted by cell)
-    data["p"][:n] = pressures(x)
-    solver.particles.from_numpy(data)
+    solver, x = solver_with_field(lattice_block_scene(l0=0.01, size=0.1, effects=(Gravity(), record)), "p", pressures)
     rt = solver.runtime("pressure_smoothing")
     rt.after_pressure()
-    return x, solver.particles.to_numpy()["p"][:n]
+    return x, solver.particles.to_numpy()["p"][:len(x)]
 
 
 def test_a_lattice_has_twelve_neighbours_within_2_1_l0():

@@ -1,6 +1,7 @@
 """Sweeps (tmps.tools.sweep): a grid run locally with one failing point, a rerun that skips the
 points already done, and the same points on a Dask cluster the test starts on loopback."""
 import csv
+import json
 
 from conftest import SCENES, run_module
 
@@ -40,3 +41,19 @@ def test_the_same_sweep_runs_on_a_dask_cluster(tmp_path):
     assert [r["status"] for r in rows] == ["finished", "finished"]
     assert all(r["where"].startswith("tcp://127.0.0.1:") for r in rows), [r["where"] for r in rows]
     assert (tmp_path / "points" / "depth-0.15" / "summary.json").exists()
+
+
+def test_a_point_in_double_precision_and_a_rerun_of_done_points(tmp_path):
+    from tmps.tools.sweep import command, sweep
+
+    cmd = command(SCENES / "hydrostatic.py", {"l0": "0.02", "fp64": "true"}, ["t_end=0.01"], tmp_path, False, "cpu")
+    assert "--fp64" in cmd and "fp64=true" not in cmd and cmd[cmd.index("l0=0.02") - 1] == "--set"
+    assert "--fp64" not in command(SCENES / "hydrostatic.py", {"fp64": "false"}, [], tmp_path, False, "cpu")
+    done = tmp_path / "points" / "p"
+    done.mkdir(parents=True)
+    (done / "summary.json").write_text('{"status": "finished", "stale": true}\n')
+    rows = sweep(SCENES / "hydrostatic.py", points={"p": {"l0": "0.02", "fp64": "true"}}, sets=["t_end=0.01"],
+                 jobs=1, out=tmp_path, rerun=True, log=lambda line: None)
+    summary = json.loads((done / "summary.json").read_text())
+    assert rows[0]["status"] == "finished" and "stale" not in summary and summary["precision"] == "f64"
+    assert json.loads((done / "point.json").read_text())["process_s"] > 0

@@ -9,21 +9,14 @@ import pytest
 
 from tmps.effects import Gravity, Turbulence, Viscosity
 from tmps.errors import InputError
-from tmps.solver import Solver
 
-from helpers import lattice_block_scene
+from helpers import lattice_block_scene, solver_with_field
 
 L0, SIZE, Y0, C_S = 0.01, 0.2, 0.1, 0.5
 
 
 def solver_with(velocity, effects):
-    scene = lattice_block_scene(l0=L0, size=SIZE, effects=effects)
-    solver = Solver(scene)
-    n = len(scene.particles)
-    data = solver.particles.to_numpy()
-    x = data["x"][:n].astype(np.float64)  # in the solver's memory order (sorted by cell)
-    data["v"][:n] = velocity(x)
-    solver.particles.from_numpy(data)
+    solver, x = solver_with_field(lattice_block_scene(l0=L0, size=SIZE, effects=effects), "v", velocity)
     reach = 2 * solver.physics.re + 1e-9  # the neighbours' own neighbourhoods are whole there
     inside = np.all((x > reach) & (x < SIZE - reach), axis=1)
     return solver, x, inside

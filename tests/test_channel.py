@@ -8,6 +8,7 @@ channel of width H and within 2% of the channel of width H + l0, and the error f
 import numpy as np
 import pytest
 
+from tmps.kinds import Kind
 from tmps.probes import ChannelProfile
 from tmps.runner import run_scene
 from tmps.scene import load_scene
@@ -49,3 +50,23 @@ def test_the_no_slip_line_is_the_wall_particles_centre_line(channel_runs):
         u_shifted = shifted.exact([0.5 * (p.gap + l0)], probes["channel_final_t_s"])[0]
         assert probes["channel_final_u_max_m_per_s"] == pytest.approx(u_shifted, rel=0.03)
         assert probes["channel_final_u_max_m_per_s"] > 1.05 * probes["channel_final_u_max_exact_m_per_s"]
+
+
+def test_free_slip_walls_let_the_channel_accelerate_as_a_plug(tmp_path):
+    """With FreeSlip the walls exert no shear: from rest the whole channel takes u = g_x t, which the
+    no-slip channel's near-wall layer is far from after the same 0.05 s (its shear layer sqrt(nu t)
+    is 2.2 mm, four spacings)."""
+    import tmps
+
+    layers = {}
+    for free_slip in (True, False):
+        result = tmps.run(SCENES / "poiseuille.py", out=tmp_path / str(free_slip), t_end=0.05, free_slip=free_slip)
+        assert result.status == "finished" and ("free_slip" in result.summary["effects"]) == free_slip
+        fluid = result.particles["kind"] == Kind.FLUID
+        u = result.particles["v"][fluid, 0]
+        t = result.summary["simulated_time_s"]
+        layers[free_slip] = (u, 0.08 * t)
+    u, plug = layers[True]
+    np.testing.assert_allclose(u, plug, rtol=2e-3)
+    u, plug = layers[False]
+    assert u.min() < 0.7 * plug  # the layer next to a no-slip wall lags

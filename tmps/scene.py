@@ -11,7 +11,7 @@ from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import Collision, Effect, Gravity, PressureSmoothing, TimeStepGuard, Turbulence, Viscosity
+from tmps.effects import Collision, Effect, FreeSlip, Gravity, PressureSmoothing, TimeStepGuard, Turbulence, Viscosity
 from tmps.errors import InputError, require
 from tmps.geometry import Box, ParticleSet, dummy_layers_for
 from tmps.weights import lattice_constants
@@ -37,6 +37,7 @@ class SceneParams:
     speed_max: float = 2.0  # top of the colour scale [m/s]
     frame_width: int = 960  # video width [px]
     viscosity: bool = True  # Effect.VISCOSITY: nu <lap u>, eq. (4)
+    free_slip: bool = False  # FreeSlip: the walls exert no shear (no wall particles in (4)); else no-slip
     collision: bool = False  # Effect.COLLISION: Koshizuka's particle collision model
     collision_distance: float = 0.5  # collision distance / l0
     restitution: float = 0.2  # collision restitution coefficient
@@ -80,6 +81,8 @@ class SceneParams:
         named = [Gravity()] if self.g > 0 or self.g_x != 0 else []
         if self.viscosity and self.nu > 0:
             named.append(Viscosity())
+            if self.free_slip:
+                named.append(FreeSlip())
         if self.collision:
             named.append(Collision(distance=self.collision_distance, restitution=self.restitution))
         if self.time_step_guard != "off":

@@ -113,8 +113,9 @@ class Simulation:
         return {cb.name: cb.schedule for cb in self.callbacks if cb.schedule is not None}
 
     def restore_schedules(self, schedules: dict) -> None:
+        """The schedules of a checkpoint, for the callbacks this run has on a schedule."""
         for cb in self.callbacks:
-            if cb.name in schedules:
+            if cb.name in schedules and cb.schedule is not None:
                 cb.schedule = schedules[cb.name]
 
     def _run_callbacks(self) -> None:

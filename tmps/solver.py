@@ -27,7 +27,7 @@ from types import SimpleNamespace
 import numpy as np
 import taichi as ti
 
-from tmps.effects import Gravity, Viscosity
+from tmps.effects import FreeSlip, Gravity, Viscosity
 from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
 from tmps.runtime import serialize_light_loops
@@ -57,6 +57,7 @@ class Solver:
         self.physics = ph
         self.viscosity = scene.has(Viscosity)
         self.gravity = scene.has(Gravity)
+        self.free_slip = scene.has(FreeSlip)
         self.n0 = ph.n0
         self.re = ph.re
         # derived constants of the operators, computed once on the host
@@ -164,8 +165,12 @@ class Solver:
 
     @ti.func
     def _laplacian_term(self, i, j, rij, r, inv_r):
-        # walls have zero velocity (no-slip); dummies take no part
-        term = ti.select(self.particles[j].kind != DUMMY, w(r, inv_r, self.re), 0.0) * \
+        # walls have zero velocity (no-slip), or take no part (free slip); dummies take no part
+        kind_j = self.particles[j].kind
+        takes_part = kind_j != DUMMY
+        if ti.static(self.free_slip):
+            takes_part = takes_part & (kind_j != WALL)
+        term = ti.select(takes_part, w(r, inv_r, self.re), 0.0) * \
             (self.particles[j].v - self.particles[i].v)  # eq. (4), before its coefficient
         if ti.static(self.viscous_pairs):
             term *= self.pair_viscosity.pair_viscosity(i, j)  # the pair's viscosity in place of nu

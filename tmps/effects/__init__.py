@@ -5,7 +5,7 @@ core step carries; the others build their own runtime objects, fields and kernel
 """
 from tmps.effects.base import Effect, EffectRuntime
 from tmps.effects.collision import Collision
-from tmps.effects.core import Gravity, Viscosity
+from tmps.effects.core import FreeSlip, Gravity, Viscosity
 from tmps.effects.inflow import Inflow
 from tmps.effects.outflow import Outflow
 from tmps.effects.periodic import Periodic
@@ -13,5 +13,5 @@ from tmps.effects.pressure_smoothing import PressureSmoothing
 from tmps.effects.time_step_guard import TimeStepGuard
 from tmps.effects.turbulence import Turbulence
 
-__all__ = ["Effect", "EffectRuntime", "Collision", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
+__all__ = ["Effect", "EffectRuntime", "Collision", "FreeSlip", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
            "PressureSmoothing", "TimeStepGuard", "Turbulence"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tmps.effects import Gravity, PressureSmoothing
-from tmps.effects.pressure_smoothing import _lattice_neighbours
+from tmps.neighbours import lattice_neighbours
 
 from helpers import lattice_block_scene, solver_with_field
 
@@ -18,7 +18,7 @@ def smoothed(pressures, record):
 
 
 def test_a_lattice_has_twelve_neighbours_within_2_1_l0():
-    assert _lattice_neighbours(0.01, 0.021) == 12  # 4 at l0, 4 at sqrt(2) l0, 4 at 2 l0
+    assert lattice_neighbours(0.021 / 0.01) == 12  # 4 at l0, 4 at sqrt(2) l0, 4 at 2 l0
 
 
 def test_a_uniform_pressure_stays_and_a_checkerboard_is_flattened():

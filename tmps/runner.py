@@ -27,16 +27,13 @@ class Progress:
         self.stream, self.terminal = stream, terminal
         self.every = 0.5 if terminal else self.LOG_EVERY
         self.phased = [p for p in probes if hasattr(p, "phase")]
-        self.first_step = None
 
     def initialize(self, sim) -> None:
-        self.t0 = time.perf_counter()
+        self.t0, self.first_step = time.perf_counter(), sim.solver.steps
         self.last = self.t0 if not self.terminal else 0.0
 
     def __call__(self, sim):
         now = time.perf_counter()
-        if self.first_step is None:
-            self.first_step = sim.solver.steps
         if now - self.last < self.every and not (self.terminal and sim.done()):
             return
         self.last = now

@@ -105,7 +105,7 @@ class Simulation:
 
     def snapshot(self) -> dict:
         """The live particles on the host, copied once per step for every callback that asks."""
-        if self._snapshot_step != self.solver.steps or self._snapshot is None:
+        if self._snapshot_step != self.solver.steps:
             self._snapshot_step, self._snapshot = self.solver.steps, self.solver.state.snapshot()
         return self._snapshot
 
@@ -119,7 +119,6 @@ class Simulation:
                 cb.schedule = schedules[cb.name]
 
     def _run_callbacks(self) -> None:
-        self._snapshot = None
         for cb in self.callbacks:
             if cb.schedule is not None and cb.schedule.due(self):
                 cb.func(self)

@@ -19,6 +19,7 @@ import taichi as ti
 from tmps.effects.base import Effect, EffectRuntime
 from tmps.errors import require
 from tmps.kinds import Kind
+from tmps.neighbours import lattice_neighbours
 from tmps.weights import w
 
 DUMMY, VACANT = int(Kind.DUMMY), int(Kind.VACANT)
@@ -44,7 +45,7 @@ class PressureSmoothingRuntime(EffectRuntime):
         super().__init__(record, solver)
         self.particles = solver.particles
         ph = solver.physics
-        neighbours = _lattice_neighbours(ph.l0, ph.re)
+        neighbours = lattice_neighbours(ph.re / ph.l0)
         self.self_w = float(record.self_weight * ph.n0 / neighbours)
         self.alpha = float(record.alpha)
         self.re = ph.re
@@ -69,10 +70,3 @@ class PressureSmoothingRuntime(EffectRuntime):
 
     def after_pressure(self) -> None:
         self._smooth(self.solver.grid.lists)
-
-
-def _lattice_neighbours(l0: float, re: float) -> int:
-    """Neighbours within r_e of a particle of the square lattice of spacing l0."""
-    reach = int(re / l0) + 1
-    return sum(1 for a in range(-reach, reach + 1) for b in range(-reach, reach + 1)
-               if 0 < (a * a + b * b) ** 0.5 * l0 < re)

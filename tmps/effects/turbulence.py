@@ -27,7 +27,6 @@ from tmps.kinds import Kind
 from tmps.weights import w_grad
 
 FLUID, DUMMY = int(Kind.FLUID), int(Kind.DUMMY)
-DIM = 2
 
 
 @dataclass(frozen=True)
@@ -50,7 +49,7 @@ class TurbulenceRuntime(EffectRuntime):
         self.particles = solver.particles
         self.re = ph.re
         self.nu = ph.nu
-        self.grad_coeff = DIM / ph.n0_grad
+        self.grad_coeff = solver.grad_coeff  # d / n0_grad of eq. (3)
         self.length2 = (record.smagorinsky * ph.l0) ** 2
         self.nu_t = ti.field(float, shape=solver.state.capacity)
         self.step_max = ti.field(float, shape=())

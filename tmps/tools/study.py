@@ -27,6 +27,7 @@ import numpy as np
 
 from tmps.output.files import save_figure, write_json, write_text
 from tmps.scene import SCENES_DIR
+from tmps.tools.sweep import folder_name, sweep
 
 
 @dataclass(frozen=True)
@@ -95,8 +96,7 @@ class Point:
 
     @property
     def key(self) -> str:
-        text = "_".join(s.replace("=", "-") for s in self.sets) + ("_f64" if self.fp64 else "")
-        return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)
+        return folder_name("_".join(s.replace("=", "-") for s in self.sets) + ("_f64" if self.fp64 else ""))
 
 
 def mm(l0: float) -> str:
@@ -213,8 +213,6 @@ def run_points(points: list, out: Path, arch: str, rerun: bool = True, log=print
     """Run the points, a sweep (``tmps.tools.sweep``) per problem, one point at a time so that no
     point's wall time is shared with another's; each a fresh ``python -m tmps`` process under
     OUT/runs/<problem>/points/<point>. A failed point stops the study with its error."""
-    from tmps.tools.sweep import sweep
-
     for name in dict.fromkeys(p.problem for p in points):
         pr = PROBLEMS[name]
         mine = [p for p in points if p.problem == name]

@@ -47,9 +47,13 @@ def points_of(grid: dict) -> list:
     return [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
 
 
-def point_key(point: dict) -> str:
-    text = "_".join(f"{k}-{v}" for k, v in point.items())
+def folder_name(text: str) -> str:
+    """``text`` with every character but letters, digits and - _ . replaced by _."""
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)
+
+
+def point_key(point: dict) -> str:
+    return folder_name("_".join(f"{k}-{v}" for k, v in point.items()))
 
 
 def command(scene, point: dict, sets, out_dir, fp64: bool, arch: str, checkpoint_every: float = None) -> list:

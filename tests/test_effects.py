@@ -46,11 +46,14 @@ def test_scene_without_viscosity_launches_no_viscosity_work():
 
 def test_effects_not_named_compile_no_kernel():
     plain = launched_kernels("viscosity=false")
-    colliding = launched_kernels("viscosity=false", "collision=true", "time_step_guard=adapt", "pressure_smoothing=true")
+    colliding = launched_kernels("viscosity=false", "collision=true", "time_step_guard=adapt", "pressure_smoothing=true",
+                                 "extrapolated_wall_pressure=true", "surface_test=true")
     assert not any("collide" in name for name in plain)
     assert any("collide" in name for name in colliding)
     assert not any("_smooth" in name for name in plain) and any("_smooth" in name for name in colliding)
     assert not any("_start" in name for name in plain) and any("_start" in name for name in colliding)
+    assert not any("_extrapolate" in name for name in plain) and any("_extrapolate" in name for name in colliding)
+    assert not any("_retest" in name for name in plain) and any("_retest" in name for name in colliding)
     viscous, turbulent = launched_kernels("viscosity=true"), launched_kernels("viscosity=true", "turbulence=true")
     assert not any("_eddy_viscosity" in name for name in viscous) and any("_eddy_viscosity" in name for name in turbulent)
 

@@ -11,7 +11,8 @@ from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import Collision, Effect, FreeSlip, Gravity, PressureSmoothing, TimeStepGuard, Turbulence, Viscosity
+from tmps.effects import (CentroidSurfaceTest, Collision, Effect, ExtrapolatedWallPressure, FreeSlip, Gravity,
+                          PressureSmoothing, TimeStepGuard, Turbulence, Viscosity)
 from tmps.errors import InputError, require
 from tmps.geometry import Box, ParticleSet, dummy_layers_for
 from tmps.weights import lattice_constants
@@ -38,6 +39,9 @@ class SceneParams:
     frame_width: int = 960  # video width [px]
     viscosity: bool = True  # Effect.VISCOSITY: nu <lap u>, eq. (4)
     free_slip: bool = False  # FreeSlip: the walls exert no shear (no wall particles in (4)); else no-slip
+    surface_test: bool = False  # CentroidSurfaceTest: water with n < n0 but a complete neighbourhood keeps P < 0
+    surface_shift: float = 0.2  # its largest centroid deviation inside the water, in l0, in (0, 1)
+    extrapolated_wall_pressure: bool = False  # ExtrapolatedWallPressure: walls take P from the water around them, not (9)
     collision: bool = False  # Effect.COLLISION: Koshizuka's particle collision model
     collision_distance: float = 0.5  # collision distance / l0
     restitution: float = 0.2  # collision restitution coefficient
@@ -69,6 +73,7 @@ class SceneParams:
         if self.time_step_guard != "off":
             TimeStepGuard(mode=self.time_step_guard)
         self.smoothing()
+        CentroidSurfaceTest(shift=self.surface_shift)
         Turbulence(smagorinsky=self.smagorinsky)
         require(not self.turbulence or self.viscosity, "turbulence", self.turbulence,
                 "the eddy viscosity acts through the viscous term (4): it needs viscosity=true")
@@ -87,6 +92,10 @@ class SceneParams:
             named.append(Collision(distance=self.collision_distance, restitution=self.restitution))
         if self.time_step_guard != "off":
             named.append(TimeStepGuard(mode=self.time_step_guard))
+        if self.surface_test:
+            named.append(CentroidSurfaceTest(shift=self.surface_shift))
+        if self.extrapolated_wall_pressure:
+            named.append(ExtrapolatedWallPressure())
         if self.pressure_smoothing:
             named.append(self.smoothing())
         if self.turbulence:

@@ -110,9 +110,12 @@ class Solver:
         self.next_id = len(scene.particles)
         if self.guard is not None:
             self.guard.start()
-        # lists, number density and pressure of the initial state (eqs. 10, 9), so that t = 0 has them too
+        # lists, number density and pressure of the initial state (eqs. 10, 9) and the effects acting
+        # on the pressure, so that t = 0 has them too
         self._rebuild()
         self._density_and_pressure(self.grid.lists)
+        for hook in self.stages.after_pressure:
+            hook()
         self._move = 0.0  # the largest move since the build, at the current positions
 
     def runtimes_with(self, hook: str) -> list:

@@ -11,7 +11,9 @@ from tmps.effects.outflow import Outflow
 from tmps.effects.periodic import Periodic
 from tmps.effects.pressure_smoothing import PressureSmoothing
 from tmps.effects.time_step_guard import TimeStepGuard
+from tmps.effects.surface_test import CentroidSurfaceTest
 from tmps.effects.turbulence import Turbulence
+from tmps.effects.wall_pressure import ExtrapolatedWallPressure
 
-__all__ = ["Effect", "EffectRuntime", "Collision", "FreeSlip", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
+__all__ = ["Effect", "EffectRuntime", "CentroidSurfaceTest", "Collision", "ExtrapolatedWallPressure", "FreeSlip", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
            "PressureSmoothing", "TimeStepGuard", "Turbulence"]

@@ -1,8 +1,9 @@
 """The effect records a scene names and the points of the step where their runtimes act.
 
 An effect is a frozen dataclass of its parameters, deriving from ``Effect``, with a ``name`` for
-summaries. Its ``runtime(solver)`` builds the object that does the work (None where the core step
-carries the effect, as for gravity and viscosity). The solver builds the runtimes of the named
+summaries. Its ``runtime(solver)`` builds the object that does the work, the ``EffectRuntime``
+class decorated ``@carried_by(TheEffect)`` (none where the core step carries the effect, as for
+gravity and viscosity). The solver builds the runtimes of the named
 effects only, right after allocating its own fields and before any kernel runs, so an effect the
 scene does not name allocates no field and compiles no code.
 
@@ -34,10 +35,11 @@ import typing
 @dataclass(frozen=True)
 class Effect:
     name: typing.ClassVar[str] = "effect"
+    runtime_class: typing.ClassVar[type] = None  # set by ``carried_by``; None where the core step carries it
 
     def runtime(self, solver):
         """The object that carries this effect in ``solver``; None if the core step does."""
-        return None
+        return None if self.runtime_class is None else self.runtime_class(self, solver)
 
     def grid_options(self) -> dict:
         """Options this effect sets on the neighbour grid (tmps.neighbours.NeighbourGrid)."""
@@ -45,6 +47,14 @@ class Effect:
 
     def describe(self) -> dict:
         return {"name": self.name, **asdict(self)}
+
+
+def carried_by(record_class):
+    """Class decorator of an ``EffectRuntime``: ``record_class(...).runtime(solver)`` builds one."""
+    def register(runtime_class):
+        record_class.runtime_class = runtime_class
+        return runtime_class
+    return register
 
 
 class EffectRuntime:
@@ -59,6 +69,7 @@ class EffectRuntime:
 
     def __init__(self, record, solver):
         self.record, self.solver = record, solver
+        self.particles = solver.particles
 
     @property
     def name(self) -> str:

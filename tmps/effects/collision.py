@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 
@@ -22,15 +22,13 @@ class Collision(Effect):
         require(0 < self.distance < 1, "collision_distance", self.distance, "collision distance / l0 must be in (0, 1)")
         require(0 <= self.restitution <= 1, "restitution", self.restitution, "must be in [0, 1]")
 
-    def runtime(self, solver):
-        return CollisionRuntime(self, solver)
 
-
+@carried_by(Collision)
 @ti.data_oriented
 class CollisionRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
-        self.particles, self.acc = solver.particles, solver.acc
+        self.acc = solver.acc
         self.radius = record.distance * solver.physics.l0
         self.restitution = float(record.restitution)
         self.shift = ti.field(float, shape=())  # largest move the collisions made in this step

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 
@@ -50,15 +50,12 @@ class Inflow(Effect):
         """Unit-width discharge delivered [m^2/s]: rows * l0 * velocity."""
         return self.rows * self.l0 * self.velocity
 
-    def runtime(self, solver):
-        return InflowRuntime(self, solver)
 
-
+@carried_by(Inflow)
 @ti.data_oriented
 class InflowRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
-        self.particles = solver.particles
         self.x_inlet, self.x_start = float(record.x_end), float(record.x_start)
         self.y_zone = (float(record.bed), float(record.bed + (record.rows + 1) * record.l0))
         self.columns = 0  # columns appended so far

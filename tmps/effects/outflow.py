@@ -3,7 +3,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.kinds import Kind
 
 FLUID = int(Kind.FLUID)
@@ -16,16 +16,13 @@ class Outflow(Effect):
     name = "outflow"
     x_out: float
 
-    def runtime(self, solver):
-        return OutflowRuntime(self, solver)
 
-
+@carried_by(Outflow)
 @ti.data_oriented
 class OutflowRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
         self.x_out = float(record.x_out)
-        self.particles = solver.particles
 
     @ti.func
     def predict_particle(self, i, kind, dt):

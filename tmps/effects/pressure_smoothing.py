@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 from tmps.neighbours import lattice_neighbours
@@ -35,15 +35,12 @@ class PressureSmoothing(Effect):
         require(0 < self.alpha <= 1, "smoothing_alpha", self.alpha, "the blend must be in (0, 1]")
         require(0 <= self.self_weight <= 10, "smoothing_self_weight", self.self_weight, "must be in [0, 10]")
 
-    def runtime(self, solver):
-        return PressureSmoothingRuntime(self, solver)
 
-
+@carried_by(PressureSmoothing)
 @ti.data_oriented
 class PressureSmoothingRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
-        self.particles = solver.particles
         ph = solver.physics
         neighbours = lattice_neighbours(ph.re / ph.l0)
         self.self_w = float(record.self_weight * ph.n0 / neighbours)

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 
 COEFFICIENTS = {"acoustic": 0.3, "flow": 0.2, "viscous": 0.125, "body_force": 0.25}
@@ -49,10 +49,8 @@ class TimeStepGuard(Effect):
     def __post_init__(self):
         require(self.mode in ("adapt", "stop"), "time_step_guard", self.mode, "choose off, adapt or stop")
 
-    def runtime(self, solver):
-        return TimeStepGuardRuntime(self, solver)
 
-
+@carried_by(TimeStepGuard)
 @ti.data_oriented
 class TimeStepGuardRuntime(EffectRuntime):
     def __init__(self, record, solver):
@@ -67,7 +65,6 @@ class TimeStepGuardRuntime(EffectRuntime):
         self.flow_l0 = k["flow"] * self.l0
         self.viscous = k["viscous"] * self.l0**2 / self.nu if self.nu > 0 else HUGE
         self.body_force = k["body_force"]
-        self.particles = solver.particles
         self.extremes = ti.field(float, shape=2)  # max fluid speed and acceleration of this step
         self.log = ti.field(float, shape=LOG_STEPS)  # dt of each step since the host last read
         self.logged = ti.field(ti.i32, shape=())

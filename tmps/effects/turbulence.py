@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime
+from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 from tmps.weights import w_grad
@@ -37,16 +37,13 @@ class Turbulence(Effect):
     def __post_init__(self):
         require(0 < self.smagorinsky <= 0.5, "smagorinsky", self.smagorinsky, "the Smagorinsky constant must be in (0, 0.5]")
 
-    def runtime(self, solver):
-        return TurbulenceRuntime(self, solver)
 
-
+@carried_by(Turbulence)
 @ti.data_oriented
 class TurbulenceRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
         ph = solver.physics
-        self.particles = solver.particles
         self.re = ph.re
         self.nu = ph.nu
         self.grad_coeff = solver.grad_coeff  # d / n0_grad of eq. (3)

@@ -6,10 +6,12 @@ The scene is the plunging-jet flume (scenes/plunging.py) from its start. The ref
 solver with the scene's own effects (gravity, viscosity, inflow, outflow) and the blow-up checks,
 without probes or video. Each variant changes one thing: viscosity or inflow and outflow off
 (their cost is the reference's time less the variant's), collision, the time-step guard, the
-pressure smoothing, SPS turbulence, the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's). Each measurement is a
-fresh process that steps ``warmup`` steps (kernels compile), then times ``steps`` steps; the
-variants take turns for ``rounds`` rounds, so that the machine's drift spreads over all of them,
-and the medians are compared.
+pressure smoothing, SPS turbulence, the extrapolated wall pressure, the second free-surface test,
+the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's).
+Each measurement is a fresh process that steps ``warmup`` steps (kernels compile), then times
+``steps`` steps; the variants take turns for ``rounds`` rounds, so that the machine's drift spreads
+over all of them, and the medians are compared. A busy machine only ever slows a round, so the
+table also compares each variant's fastest round with the reference's.
 """
 import argparse
 from dataclasses import dataclass, replace
@@ -49,6 +51,8 @@ VARIANTS = (
     Variant("time-step guard", "time-step guard (adapt)", ("time_step_guard=adapt",)),
     Variant("pressure smoothing", "pressure smoothing after (9)", ("pressure_smoothing=true",)),
     Variant("turbulence", "SPS turbulence (Smagorinsky eddy viscosity)", ("turbulence=true",)),
+    Variant("wall pressure", "wall pressure extrapolated from the water", ("extrapolated_wall_pressure=true",)),
+    Variant("surface test", "second free-surface test (neighbours' centroid)", ("surface_test=true",)),
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
     Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
@@ -105,13 +109,16 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
             fluid[v.name] = row["fluid"]
             log(f"  effect costs round {r + 1}/{rounds}: {v.name:18s} {1e3 * row['s_per_step']:.3f} ms per step")
     median = {name: statistics.median(values) for name, values in times.items()}
-    ref = median[REFERENCE.name]
+    fastest = {name: min(values) for name, values in times.items()}  # the least disturbed round
+    ref, ref_fastest = median[REFERENCE.name], fastest[REFERENCE.name]
     costs = []
     for v in VARIANTS[1:]:
         cost = v.sign * (median[v.name] - ref)
+        cost_fastest = v.sign * (fastest[v.name] - ref_fastest)
         costs.append({"effect": v.effect, "variant": v.name, "ms_per_step_variant": 1e3 * median[v.name],
                       "ms_per_step_reference": 1e3 * ref, "cost_ms_per_step": 1e3 * cost,
-                      "cost_fraction_of_reference": cost / ref, "runs": times[v.name]})
+                      "cost_fraction_of_reference": cost / ref,
+                      "cost_fraction_fastest_rounds": cost_fastest / ref_fastest, "runs": times[v.name]})
     return {"scene": "plunging.py", "l0": l0, "steps_timed": steps, "warmup_steps": warmup, "rounds": rounds,
             "fluid_particles": fluid[REFERENCE.name], "reference_ms_per_step": 1e3 * ref,
             "reference_runs": times[REFERENCE.name], "costs": costs}
@@ -122,15 +129,18 @@ def table(result: dict) -> str:
              f"particles at the start; {result['steps_timed']} steps timed after {result['warmup_steps']}, "
              f"median of {result['rounds']} rounds. Reference: {REFERENCE.effect}, "
              f"{result['reference_ms_per_step']:.3f} ms per step.", "",
-             "| effect | measured as | ms per step with it | without it | cost [ms per step] | cost / reference |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "| effect | measured as | ms per step with it | without it | cost [ms per step] | cost / reference | "
+             "the same from each one's fastest round |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for c in result["costs"]:
         v = next(v for v in VARIANTS if v.name == c["variant"])
         on, off = (c["ms_per_step_reference"], c["ms_per_step_variant"]) if v.sign < 0 else \
             (c["ms_per_step_variant"], c["ms_per_step_reference"])
         how = "switched off" if v.sign < 0 else "switched on"
+        fastest = c.get("cost_fraction_fastest_rounds")
         lines.append(f"| {c['effect']} | {how} | {on:.3f} | {off:.3f} | {c['cost_ms_per_step']:+.3f} | "
-                     f"{100 * c['cost_fraction_of_reference']:+.1f}% |")
+                     f"{100 * c['cost_fraction_of_reference']:+.1f}% | "
+                     f"{'—' if fastest is None else f'{100 * fastest:+.1f}%'} |")
     return "\n".join(lines)
 
 

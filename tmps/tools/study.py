@@ -7,10 +7,11 @@ answers, and write a table and a plot.
 Knobs: particle spacing l0 (levels each half the last, Δt scaled with l0 so that the acoustic
 Courant number c Δt / l0 stays fixed), Δt at the base l0, sound speed c (Δt scaled with 1/c, so the
 Mach number changes at a fixed Courant number), precision (f32, f64) and the effects (collision,
-time-step guard, pressure smoothing, SPS turbulence, free-slip walls). Problems and their error
-measures are in PROBLEMS. Every point is a fresh ``python -m tmps`` process, run by a sweep
-(tmps.tools.sweep) one at a time; its wall time, particle-steps per second and peak memory come
-from its summary.json. ``--quick`` runs a few coarse points in a few minutes (tests/test_study.py).
+time-step guard, pressure smoothing, SPS turbulence, free-slip walls, extrapolated wall pressure,
+the second free-surface test). Problems and their error measures are in PROBLEMS. Every point is a
+fresh ``python -m tmps`` process, run by a sweep (tmps.tools.sweep) one at a time; its wall time,
+particle-steps per second and peak memory come from its summary.json. ``--quick`` runs a few coarse
+points in a few minutes (tests/test_study.py).
 Writes OUT/accuracy_cost.md, OUT/accuracy_cost.png, OUT/study.json and each run under
 OUT/runs/<problem>/points/<point>/.
 """
@@ -130,6 +131,10 @@ def plan(problems, quick: bool) -> list:
                                 base + (f"dt={pr.dt:g}", "viscosity=true", "turbulence=true")))
             points.append(Point(name, "effects", "free-slip walls",
                                 base + (f"dt={pr.dt:g}", "viscosity=true", "free_slip=true")))
+            points.append(Point(name, "effects", "extrapolated wall pressure",
+                                base + (f"dt={pr.dt:g}", "extrapolated_wall_pressure=true")))
+            points.append(Point(name, "effects", "second free-surface test",
+                                base + (f"dt={pr.dt:g}", "surface_test=true")))
     return points
 
 

@@ -31,7 +31,7 @@ from tmps.effects import FreeSlip, Gravity, Viscosity
 from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
 from tmps.runtime import serialize_light_loops
-from tmps.state import ParticleState
+from tmps.state import DeviceCount, ParticleState
 from tmps.timers import StageTimes
 from tmps.weights import w, w_grad
 
@@ -40,7 +40,6 @@ SKIN_OVER_L0 = 0.5  # neighbour-list skin, in units of l0: lists hold while move
 PARKED_Y = 1.0e5  # where a removed particle waits for the next build [m]: beyond every r_e + skin
 HOST_HOOKS = (("before_predict", "before the prediction"), ("after_predict", "after the prediction"), ("at_rstar", "at r*"),
               ("after_pressure", "after the pressure"))  # the effects' host code in the step, and where it runs
-FLUID_STEP_DRAIN = 100  # steps between host reads of the device's fluid particle-step count
 
 FLUID, WALL, DUMMY, INFLOW, VACANT = (int(k) for k in (Kind.FLUID, Kind.WALL, Kind.DUMMY, Kind.INFLOW,
                                                        Kind.VACANT))
@@ -81,7 +80,7 @@ class Solver:
         self.acc = ti.Vector.field(DIM, float, shape=capacity)  # per-particle sum of a stage
         self.dt_field = ti.field(float, shape=())  # the time step of the next step
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
-        self.fluid_count = ti.field(ti.i32, shape=())  # fluid particle-steps not yet read by the host
+        self.fluid_steps = DeviceCount()  # fluid particle-steps, counted on the device
         self.runtimes = [rt for rt in (e.runtime(self) for e in scene.effects) if rt is not None]
         self.on_predict = self.runtimes_with("predict_particle")
         self.on_corrected = self.runtimes_with("corrected_particle")
@@ -103,8 +102,6 @@ class Solver:
         self.steps = 0
         self.dt_field[None] = ph.dt
         self._dt = ph.dt  # the host's copy of dt_field when no guard changes it
-        self._fluid_particle_steps = 0
-        self._undrained_steps = 0
         water = (scene.particles.kinds == Kind.FLUID) | (scene.particles.kinds == Kind.INFLOW)
         self.n_created = int(np.count_nonzero(water))
         self.next_id = len(scene.particles)
@@ -152,19 +149,19 @@ class Solver:
     @property
     def fluid_particle_steps(self) -> int:
         """The sum over the steps so far of the fluid particles each step moved."""
-        self._drain_fluid_count()
-        return self._fluid_particle_steps
-
-    def _drain_fluid_count(self) -> None:
-        self._fluid_particle_steps += int(self.fluid_count[None])
-        self.fluid_count[None] = 0
-        self._undrained_steps = 0
+        return self.fluid_steps.total
 
     # ---- interaction terms, each for one pair (i, j) with 0 < r < r_e ----
 
     @ti.func
     def _number_density_term(self, i, j, rij, r, inv_r):
         return w(r, inv_r, self.re)  # eq. (10): every kind counts, dummies included
+
+    @ti.func
+    def pressure_of(self, n):
+        """P = c^2 (rho - rho0) of eq. (9) before its cut at zero, with rho / rho0 = n / n0 (eq. 10)."""
+        rho = self.rho0 * n / self.n0
+        return self.c2 * (rho - self.rho0)
 
     @ti.func
     def _laplacian_term(self, i, j, rij, r, inv_r):
@@ -234,8 +231,7 @@ class Solver:
             if kind != DUMMY and kind != VACANT:
                 n = self.grid.neighbour_sum(lists, self.particles, i, self._number_density_term, 0.0)
                 self.particles[i].n = n
-                rho = self.rho0 * n / self.n0
-                self.particles[i].p = ti.max(self.c2 * (rho - self.rho0), 0.0)
+                self.particles[i].p = ti.max(self.pressure_of(n), 0.0)
 
     @ti.kernel
     def _correct(self, lists: ti.template()) -> float:
@@ -256,7 +252,7 @@ class Solver:
                 du = -dt * self.acc[i]
                 self.particles[i].v += du
                 self.particles[i].x += dt * du
-                self.fluid_count[None] += 1
+                self.fluid_steps.device[None] += 1
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
             self.grid.note_move(self.particles, i)
@@ -287,9 +283,7 @@ class Solver:
         if self.guard is None:
             self._time += self._dt
         self.steps += 1
-        self._undrained_steps += 1
-        if self._undrained_steps >= FLUID_STEP_DRAIN:
-            self._drain_fluid_count()  # the device's i32 count, long before it could overflow
+        self.fluid_steps.step()
 
     def _rebuild(self) -> None:
         self.grid.build_lists(self.state)
@@ -431,7 +425,7 @@ class Solver:
         self.steps, self.n_created, self.next_id = int(s["steps"]), int(s["n_created"]), int(s["next_id"])
         self.n_removed[None], self.grid.n_left[None], self.grid.n_nonfinite[None] = (
             int(s["n_removed"]), int(s["n_left"]), int(s["n_nonfinite"]))
-        self._fluid_particle_steps, self.fluid_count[None] = int(s["fluid_particle_steps"]), 0
+        self.fluid_steps.reset(s["fluid_particle_steps"])
         for rt in self.runtimes:
             prefix = f"effect_{rt.name}_"
             rt.import_state({k[len(prefix):]: v for k, v in data.items() if k.startswith(prefix)})

@@ -61,3 +61,33 @@ class ParticleState:
             return arrays
         keep = arrays["kind"] >= 0
         return arrays if keep.all() else {name: array[keep] for name, array in arrays.items()}
+
+
+class DeviceCount:
+    """A count that kernels add to on the device (``device[None] += k``) and the host reads rarely:
+    ``step()`` after each step adds the device's i32 into the host's integer every ``every`` steps,
+    long before the i32 could overflow; ``total`` drains and reads it."""
+
+    def __init__(self, every: int = 100):
+        self.device = ti.field(ti.i32, shape=())
+        self.every, self.host, self.undrained = int(every), 0, 0
+
+    def step(self) -> None:
+        self.undrained += 1
+        if self.undrained >= self.every:
+            self.drain()
+
+    def drain(self) -> None:
+        self.host += int(self.device[None])
+        self.device[None] = 0
+        self.undrained = 0
+
+    @property
+    def total(self) -> int:
+        self.drain()
+        return self.host
+
+    def reset(self, total: int) -> None:
+        """Start again from ``total`` (a resumed run's count)."""
+        self.host, self.undrained = int(total), 0
+        self.device[None] = 0

@@ -15,5 +15,5 @@ from tmps.effects.surface_test import CentroidSurfaceTest
 from tmps.effects.turbulence import Turbulence
 from tmps.effects.wall_pressure import ExtrapolatedWallPressure
 
-__all__ = ["Effect", "EffectRuntime", "CentroidSurfaceTest", "Collision", "ExtrapolatedWallPressure", "FreeSlip", "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic",
-           "PressureSmoothing", "TimeStepGuard", "Turbulence"]
+__all__ = ["Effect", "EffectRuntime", "CentroidSurfaceTest", "Collision", "ExtrapolatedWallPressure", "FreeSlip",
+           "Gravity", "Viscosity", "Inflow", "Outflow", "Periodic", "PressureSmoothing", "TimeStepGuard", "Turbulence"]

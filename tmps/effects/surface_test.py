@@ -21,6 +21,7 @@ import taichi as ti
 from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
+from tmps.state import DeviceCount
 from tmps.weights import w
 
 FLUID = int(Kind.FLUID)
@@ -41,14 +42,9 @@ class CentroidSurfaceTestRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
         ph = solver.physics
-        self.re, self.n0, self.rho0, self.c2 = ph.re, ph.n0, ph.rho, ph.c**2
+        self.re, self.n0 = ph.re, ph.n0
         self.shift = record.shift * ph.l0
-        self.interior_count = ti.field(ti.i32, shape=())  # drained into interior_particle_steps
-        self.interior_particle_steps = 0
-        self.undrained = 0
-        from tmps.solver import FLUID_STEP_DRAIN  # the solver's own count drains as often
-
-        self.drain_every = FLUID_STEP_DRAIN
+        self.interior = DeviceCount()  # particle-steps inside the water with n < n0
 
     @ti.func
     def _term(self, i, j, rij, r, inv_r):
@@ -63,29 +59,19 @@ class CentroidSurfaceTestRuntime(EffectRuntime):
                 s = self.solver.grid.neighbour_sum(lists, self.particles, i, self._term, ti.math.vec3(0.0))
                 centroid = ti.math.vec2(s[0], s[1]) / ti.max(s[2], 1e-30)
                 if s[2] > 0.0 and centroid.norm() < self.shift:
-                    self.particles[i].p = self.c2 * self.rho0 * (n / self.n0 - 1.0)
-                    self.interior_count[None] += 1
+                    self.particles[i].p = self.solver.pressure_of(n)  # (9) without its cut: < 0
+                    self.interior.device[None] += 1
 
     def after_pressure(self) -> None:
         self._retest(self.solver.grid.lists)
-        self.undrained += 1
-        if self.undrained >= self.drain_every:  # the device's i32 count, long before it could overflow
-            self._drain()
-
-    def _drain(self) -> None:
-        self.interior_particle_steps += int(self.interior_count[None])
-        self.interior_count[None] = 0
-        self.undrained = 0
+        self.interior.step()
 
     def export_state(self) -> dict:
-        self._drain()
-        return {"interior_particle_steps": np.array(self.interior_particle_steps, np.int64)}
+        return {"interior_particle_steps": np.array(self.interior.total, np.int64)}
 
     def import_state(self, data: dict) -> None:
         if "interior_particle_steps" in data:
-            self.interior_particle_steps = int(data["interior_particle_steps"])
-            self.interior_count[None], self.undrained = 0, 0
+            self.interior.reset(data["interior_particle_steps"])
 
     def figures(self) -> dict:
-        self._drain()
-        return {"surface_test_interior_particle_steps": self.interior_particle_steps}
+        return {"surface_test_interior_particle_steps": self.interior.total}

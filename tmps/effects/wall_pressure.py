@@ -37,9 +37,8 @@ class ExtrapolatedWallPressure(Effect):
 class ExtrapolatedWallPressureRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
-        ph = solver.physics
-        self.re, self.rho0 = ph.re, ph.rho
-        self.g = (ph.g_x, -ph.g)
+        self.re, self.rho0 = solver.re, solver.rho0
+        self.g = solver.g  # the body force (g_x, -g)
 
     @ti.func
     def _term(self, i, j, rij, r, inv_r):

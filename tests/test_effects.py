@@ -16,7 +16,10 @@ PROFILE = textwrap.dedent("""
     from tmps.scene import load_scene
     from tmps.solver import Solver
     runtime.init("cpu", kernel_profiler=True)
-    solver = Solver(load_scene(sys.argv[1], sys.argv[2:]))
+    staged = sys.argv[1] == "staged"  # each stage launched on its own, as when they are timed
+    solver = Solver(load_scene(sys.argv[2], sys.argv[3:]))
+    if staged:
+        solver.time_stages()
     for _ in range(10):
         solver.step()
     ti.sync()
@@ -24,8 +27,9 @@ PROFILE = textwrap.dedent("""
 """)
 
 
-def launched_kernels(*assignments):
-    proc = subprocess.run([sys.executable, "-c", PROFILE, str(SCENES / "hydrostatic.py"), "l0=0.02", *assignments],
+def launched_kernels(*assignments, staged=False):
+    proc = subprocess.run([sys.executable, "-c", PROFILE, "staged" if staged else "whole",
+                           str(SCENES / "hydrostatic.py"), "l0=0.02", *assignments],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return [line.split("]")[-1].strip() for line in proc.stdout.splitlines() if line.startswith("[") and "%" in line]
@@ -37,11 +41,16 @@ def neighbour_passes(names, kernel):
 
 
 def test_scene_without_viscosity_launches_no_viscosity_work():
-    without = launched_kernels("viscosity=false")
-    with_viscosity = launched_kernels("viscosity=true")
+    # the whole step in one launch: the Laplacian (4), number density (10) and the pressure gradient (3)
+    assert len(neighbour_passes(launched_kernels("viscosity=true"), "_whole_step")) == 3
+    assert len(neighbour_passes(launched_kernels("viscosity=false"), "_whole_step")) == 2
+    # each stage launched on its own
+    without = launched_kernels("viscosity=false", staged=True)
+    with_viscosity = launched_kernels("viscosity=true", staged=True)
     assert len(neighbour_passes(with_viscosity, "_predict")) == 1  # the Laplacian (4): the probe can see it
     assert neighbour_passes(without, "_predict") == []
     assert neighbour_passes(without, "_density_and_pressure") and neighbour_passes(without, "_correct")
+    assert not any(name.startswith("_whole_step") for name in with_viscosity + without)
 
 
 def test_effects_not_named_compile_no_kernel():

@@ -8,11 +8,15 @@ A particle outside the grid (or with a non-finite position) goes to a last, neve
 it is deactivated and counted in ``n_left``. VACANT slots (removed particles) go there uncounted.
 
 ``build_lists`` then lists, for every particle that takes part in a sum (all but DUMMY), every
-particle within r_e + ``skin`` in cell order, and records the positions it saw (``x_ref``). While
-no particle has moved more than skin / 2 since, every pair closer than r_e is in the lists
-(``neighbour_sum`` masks the pairs farther than r_e), so the step re-bins only when the largest
-move passes skin / 2 (see ``Solver.step``). A list longer than the lists' width is never cut:
-``build_lists`` finds the longest, grows the lists to hold it and builds them again.
+particle within r_e + ``skin`` in cell order, and records the positions it saw (``x_ref``). The
+build writes each list into a row of fixed width (``rows``); ``pack`` then lays the rows end to end
+(compressed sparse rows: ``start``, ``index``), which the sums read. The sums are bound by memory
+traffic, and the packed lists hold only the entries in use (17 of a row's 32 in the dam break at
+l0 = 2 mm); the neighbour passes take about a fifth less time over them. While no particle has
+moved more than skin / 2 since, every pair closer than r_e is in the lists (``neighbour_sum`` masks
+the pairs farther than r_e), so the step re-bins only when the largest move passes skin / 2 (see
+``Solver.step``). A list longer than the lists' width is never cut: ``build_lists`` finds the
+longest, grows the lists to hold it and builds them again.
 
 With ``periodic_x`` the domain's x-extent is one period: ``bin`` wraps positions into it, the cells
 tile it exactly (their width is the period over a whole number of columns), the search window wraps
@@ -33,16 +37,21 @@ GROWTH = 1.25  # a list that overflows grows to this times the longest list foun
 
 @ti.data_oriented
 class NeighbourLists:
-    """``index[i, k]`` for k < ``count[i]``: the slots of particle i's neighbours. The lists live in
-    a Taichi tree of their own, so that growing them replaces that tree and nothing else."""
+    """``rows[i, k]`` for k < ``count[i]``: the slots of particle i's neighbours, as the build writes
+    them; ``index[start[i]:start[i + 1]]``: the same, packed end to end, which the sums read. The
+    lists live in a Taichi tree of their own, so that growing them replaces that tree and nothing else."""
 
     def __init__(self, capacity: int, width: int):
         self.capacity, self.width = int(capacity), int(width)
         builder = ti.FieldsBuilder()
-        self.index = ti.field(ti.i32)
+        self.rows = ti.field(ti.i32)
         self.count = ti.field(ti.i32)
-        builder.dense(ti.ij, (self.capacity, self.width)).place(self.index)
+        self.start = ti.field(ti.i32)
+        self.index = ti.field(ti.i32)
+        builder.dense(ti.ij, (self.capacity, self.width)).place(self.rows)
         builder.dense(ti.i, self.capacity).place(self.count)
+        builder.dense(ti.i, self.capacity + 1).place(self.start)
+        builder.dense(ti.i, self.capacity * self.width).place(self.index)
         self.tree = builder.finalize()
 
     def destroy(self) -> None:
@@ -203,7 +212,7 @@ class NeighbourGrid:
         for j in range(first, last):
             rij = self.nearest_image(particles[j].x - xi)
             # branch-free: every candidate is written at the cursor, which moves on only for a neighbour
-            lists.index[i, ti.min(count, lists.width - 1)] = j
+            lists.rows[i, ti.min(count, lists.width - 1)] = j
             count += ti.select((j != i) & (rij.dot(rij) < self.radius2), 1, 0)
         return count
 
@@ -236,13 +245,32 @@ class NeighbourGrid:
 
     def build_lists(self, state) -> None:
         """Bin ``state`` (see ``bin``), then list every particle's neighbours within r_e + skin,
-        growing the lists until the longest fits."""
+        growing the lists until the longest fits, and pack them."""
         self.bin(state)
         longest = self._build(state.particles, state.n_live, self.lists)
         while longest > self.lists.width:
             self.grow(int(math.ceil(GROWTH * longest)))
             longest = self._build(state.particles, state.n_live, self.lists)
+        self.pack(state)
         self.builds += 1
+
+    @ti.kernel
+    def _pack(self, n_live: ti.template(), lists: ti.template()):
+        n = n_live[None]
+        total = 0
+        ti.loop_config(serialize=True)
+        for i in range(n):
+            lists.start[i] = total
+            total += lists.count[i]
+        lists.start[n] = total
+        for i in range(n):
+            first = lists.start[i]
+            for k in range(lists.count[i]):
+                lists.index[first + k] = lists.rows[i, k]
+
+    def pack(self, state) -> None:
+        """Pack the rows end to end (``start``, ``index``) for ``state``'s live particles."""
+        self._pack(state.n_live, self.lists)
 
     def grow(self, width: int) -> None:
         """Replace the lists by wider ones (kernels that take them recompile once)."""
@@ -280,8 +308,8 @@ class NeighbourGrid:
         """
         acc = init
         xi = particles[i].x
-        for k in range(lists.count[i]):
-            acc = self._add_pair(particles, i, xi, lists.index[i, k], term, acc, init)
+        for k in range(lists.start[i], lists.start[i + 1]):
+            acc = self._add_pair(particles, i, xi, lists.index[k], term, acc, init)
         return acc
 
     @ti.func

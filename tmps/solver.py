@@ -94,8 +94,13 @@ class Solver:
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
-            correct=self._correct,
+            correct=self._correct, whole_step=self._whole_step,
             **{hook: [getattr(rt, hook) for rt in self.runtimes_with(hook)] for hook, _ in HOST_HOOKS})
+        # The whole step runs in one launch (``_whole_step``) when no effect acts on the host inside
+        # it: none at r* or after the pressure, and none after the prediction in this step.
+        self.at_once = not (self.stages.at_rstar or self.stages.after_pressure)
+        self.after_predict_due = [rt.after_predict_due for rt in self.runtimes_with("after_predict")]
+        self.whole_steps = 0  # steps run in one launch
 
         self.state.load(scene.particles)
         self._time = 0.0
@@ -143,7 +148,7 @@ class Solver:
         return self._time
 
     def time_after_step(self) -> float:
-        """During a step, after the prediction: the time this step ends at."""
+        """The time the current step ends at (asked during the step or just before it)."""
         return self.time + self.dt
 
     @property
@@ -191,11 +196,8 @@ class Solver:
 
     # ---- stages ----
 
-    @ti.kernel
-    def _predict(self, lists: ti.template()) -> float:
-        """Stage 1, the explicit part of eq. (2): nu <lap u>_i by eq. (4) at r^n (fluid only), then
-        u* = u + dt (nu <lap u> + g), r* = r + dt u*; then the effects' particle hooks (inflow
-        moves, outflow removes). Returns the largest move since the lists were built."""
+    @ti.func
+    def _predict_loops(self, lists: ti.template()):
         dt = self.dt_field[None]
         if ti.static(self.viscosity):
             for i in range(self.state.n_live[None]):
@@ -221,32 +223,27 @@ class Solver:
             for effect in ti.static(self.on_predict):
                 effect.predict_particle(i, kind, dt)
             self.grid.note_move(self.particles, i)
-        return self.grid.moved[None]
 
-    @ti.kernel
-    def _density_and_pressure(self, lists: ti.template()):
-        """Stage 2, at r*: number density n_i (eq. 10; rho/rho0 = n/n0) and P_i = c^2 (rho - rho0)^+ (eq. 9)."""
-        for i in range(self.state.n_live[None]):
+    @ti.func
+    def _density_loop(self, lists: ti.template(), count):
+        for i in range(count):
             kind = self.particles[i].kind
             if kind != DUMMY and kind != VACANT:
                 n = self.grid.neighbour_sum(lists, self.particles, i, self._number_density_term, 0.0)
                 self.particles[i].n = n
                 self.particles[i].p = ti.max(self.pressure_of(n), 0.0)
 
-    @ti.kernel
-    def _correct(self, lists: ti.template()) -> float:
-        """Stages 3 and 4: <grad P>_i by eq. (3), then u^{n+1} = u* - dt <grad P> / rho0 and
-        r^{n+1} = r* + dt (u^{n+1} - u*); the effects' hooks. Returns the largest move since the
-        lists were built."""
+    @ti.func
+    def _correct_loops(self, lists: ti.template(), count):
         dt = self.dt_field[None]
-        for i in range(self.state.n_live[None]):
+        for i in range(count):
             if self.particles[i].kind == FLUID:
                 grad = self.grid.neighbour_sum(lists, self.particles, i, self._pressure_gradient_term,
                                                ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
         self.grid.moved[None] = 0.0
         ti.loop_config(serialize=self.serial)
-        for i in range(self.state.n_live[None]):
+        for i in range(count):
             kind = self.particles[i].kind
             if kind == FLUID:
                 du = -dt * self.acc[i]
@@ -256,9 +253,44 @@ class Solver:
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
             self.grid.note_move(self.particles, i)
-        for effect in ti.static(self.on_end_of_step):
-            effect.end_of_step()
+        if count > 0:
+            for effect in ti.static(self.on_end_of_step):
+                effect.end_of_step()
+
+    @ti.kernel
+    def _predict(self, lists: ti.template()) -> float:
+        """Stage 1, the explicit part of eq. (2): nu <lap u>_i by eq. (4) at r^n (fluid only), then
+        u* = u + dt (nu <lap u> + g), r* = r + dt u*; then the effects' particle hooks (inflow
+        moves, outflow removes). Returns the largest move since the lists were built."""
+        self._predict_loops(lists)
         return self.grid.moved[None]
+
+    @ti.kernel
+    def _density_and_pressure(self, lists: ti.template()):
+        """Stage 2, at r*: number density n_i (eq. 10; rho/rho0 = n/n0) and P_i = c^2 (rho - rho0)^+ (eq. 9)."""
+        self._density_loop(lists, self.state.n_live[None])
+
+    @ti.kernel
+    def _correct(self, lists: ti.template()) -> float:
+        """Stages 3 and 4: <grad P>_i by eq. (3), then u^{n+1} = u* - dt <grad P> / rho0 and
+        r^{n+1} = r* + dt (u^{n+1} - u*); the effects' hooks. Returns the largest move since the
+        lists were built."""
+        self._correct_loops(lists, self.state.n_live[None])
+        return self.grid.moved[None]
+
+    @ti.kernel
+    def _whole_step(self, lists: ti.template()) -> ti.types.vector(2, float):
+        """Stages 1 to 4 in one launch, as ``_predict``, ``_density_and_pressure`` and ``_correct``
+        would run them, when no effect acts on the host between them. Stages 2 to 4 run only if the
+        lists still hold at r*. Returns the largest move since the lists were built, and 1 if the
+        whole step ran (0 if it stopped after the prediction)."""
+        self._predict_loops(lists)
+        predict_move = self.grid.moved[None]
+        holds = predict_move <= self.half_skin
+        count = ti.select(holds, self.state.n_live[None], 0)
+        self._density_loop(lists, count)
+        self._correct_loops(lists, count)
+        return ti.math.vec2(ti.select(holds, self.grid.moved[None], predict_move), ti.select(holds, 1.0, 0.0))
 
     def step(self) -> None:
         st = self.stages
@@ -266,7 +298,16 @@ class Solver:
             st.rebuild()  # lists for the Laplacian at r^n
         for hook in st.before_predict:
             hook()
-        self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
+        if self.at_once and not any(due() for due in self.after_predict_due):
+            # eqs. (4), (2), (10), (9), (3) in one launch; it stops after the prediction if the lists broke at r*
+            move, whole = st.whole_step(self.grid.lists)
+            self._move = float(move)
+            if whole:
+                self.whole_steps += 1
+                self._end_step()
+                return
+        else:
+            self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
         for hook in st.after_predict:
             hook()
         if not self.lists_hold():
@@ -280,6 +321,9 @@ class Solver:
         for hook in st.after_pressure:
             hook()
         self._move = st.correct(self.grid.lists)  # eq. (3): grad P; u^{n+1}, r^{n+1}
+        self._end_step()
+
+    def _end_step(self) -> None:
         if self.guard is None:
             self._time += self._dt
         self.steps += 1
@@ -293,6 +337,7 @@ class Solver:
         """Time every stage of the step from now on; returns the record."""
         times = StageTimes()
         st = self.stages
+        self.at_once = False  # each stage launched, and timed, on its own
         st.rebuild = times.wrap("neighbour lists (bin + build)", st.rebuild)
         st.predict = times.wrap("prediction (4), (2)", st.predict)
         st.density_and_pressure = times.wrap("number density and pressure (10), (9)", st.density_and_pressure)
@@ -399,7 +444,7 @@ class Solver:
         if exact and self.lists_hold():
             lists = self.grid.lists
             out.update(list_x_ref=self.grid.x_ref.to_numpy()[:n], list_count=lists.count.to_numpy()[:n],
-                       list_index=lists.index.to_numpy()[:n])
+                       list_index=lists.rows.to_numpy()[:n])
         scalars = {"time": self.time, "steps": self.steps, "n_created": self.n_created, "next_id": self.next_id,
                    "n_removed": int(self.n_removed[None]), "n_left": int(self.grid.n_left[None]),
                    "n_nonfinite": int(self.grid.n_nonfinite[None]), "move": self._move if exact else np.inf,
@@ -434,10 +479,11 @@ class Solver:
             if width != self.grid.lists.width:
                 self.grid.grow(width)
             for field, values in ((self.grid.x_ref, data["list_x_ref"]), (self.grid.lists.count, data["list_count"]),
-                                  (self.grid.lists.index, data["list_index"])):
+                                  (self.grid.lists.rows, data["list_index"])):
                 whole = field.to_numpy()
                 whole[:n] = values
                 field.from_numpy(whole)
+            self.grid.pack(self.state)
             self._move = float(s["move"])
         else:
             self._move = np.inf

@@ -16,7 +16,9 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
   Laplacian (4) in place of nu (at most one effect: the turbulence model);
 - ``predict_particle(i, kind, dt)``: ``ti.func``, inside the prediction kernel, for every live
   particle after the core has moved the fluid to u*, r*; ``kind`` is the particle's kind before the step;
-- ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow);
+- ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow), with
+  ``after_predict_due()``, which says before the step whether it will act in it (the step runs in
+  one launch when no hook acts inside it);
 - ``at_rstar()``: host code launching the effect's kernels at r*, after the neighbour lists are
   known to hold and before number density; returns True if it moved particles;
 - ``after_pressure()``: host code launching the effect's kernels after number density and
@@ -70,6 +72,10 @@ class EffectRuntime:
     def __init__(self, record, solver):
         self.record, self.solver = record, solver
         self.particles = solver.particles
+
+    def after_predict_due(self) -> bool:
+        """True if ``after_predict`` will act in the coming step (asked before the step)."""
+        return True
 
     @property
     def name(self) -> str:

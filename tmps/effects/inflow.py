@@ -71,11 +71,18 @@ class InflowRuntime(EffectRuntime):
             if self.x_start <= x.x < self.x_inlet and self.y_zone[0] <= x.y < self.y_zone[1]:
                 self.solver.vacate(i)
 
+    def _columns_due(self) -> tuple:
+        """(columns the inflow has moved at the end of this step, the distance it has moved) [-, m]."""
+        travelled = self.record.velocity * self.solver.time_after_step()
+        return math.floor(travelled / self.record.l0 + 1e-9), travelled
+
+    def after_predict_due(self) -> bool:
+        return self.columns < self._columns_due()[0]
+
     def after_predict(self) -> None:
         """Append a column of INFLOW particles at the upstream end each time the inflow has moved l0."""
         inflow, l0 = self.record, self.record.l0
-        travelled = inflow.velocity * self.solver.time_after_step()
-        due = math.floor(travelled / l0 + 1e-9)
+        due, travelled = self._columns_due()
         while self.columns < due:
             self.columns += 1
             x = inflow.x_start + 0.5 * l0 + (travelled - self.columns * l0)

@@ -16,6 +16,10 @@ from tmps.simulation import StopSimulation
 DIAGNOSTIC_STEPS = 20
 
 
+def squared_speeds(v: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", v, v)
+
+
 class Diagnostics:
     def __init__(self, physics):
         self.physics = physics
@@ -28,20 +32,24 @@ class Diagnostics:
     def __getstate__(self):  # checkpoints keep the extremes, not the saved state
         return {**self.__dict__, "last_good": None}
 
-    def problem(self, snap, solids):
-        """The first thing wrong with this snapshot, or None."""
+    def problem(self, snap, solids, speed2=None):
+        """The first thing wrong with this snapshot, or None. ``speed2``: |u|^2 of every particle,
+        if the caller has it."""
         x, v, kind = snap["x"], snap["v"], snap["kind"]
-        bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
-        if bad.any():
+        if not (np.isfinite(x).all() and np.isfinite(v).all()):
+            bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
             return "non-finite position or velocity", np.flatnonzero(bad)
         fluid = kind == Kind.FLUID
-        speed = np.linalg.norm(v, axis=1)
-        fast = fluid & (speed > self.speed_limit)
+        speed2 = squared_speeds(v) if speed2 is None else speed2
+        fast = fluid & (speed2 > self.speed_limit ** 2)
         if fast.any():
             return f"speed above the sound speed c = {self.speed_limit:.3g} m/s", np.flatnonzero(fast)
         half = 0.5 * self.physics.l0
+        px, py = x.T  # rows of the transposed view: contiguous comparisons below
+        px, py = np.ascontiguousarray(px), np.ascontiguousarray(py)
         for box in solids:
-            inside = fluid & box.grown(-half).contains(x)
+            core = box.grown(-half)
+            inside = fluid & (px > core.x0) & (px < core.x1) & (py > core.y0) & (py < core.y1)
             if inside.any():
                 return (f"fluid inside the solid [{box.x0:.4g}, {box.x1:.4g}] x [{box.y0:.4g}, {box.y1:.4g}] m",
                         np.flatnonzero(inside))
@@ -49,7 +57,8 @@ class Diagnostics:
 
     def __call__(self, sim):
         solver, snap = sim.solver, sim.snapshot()
-        found = self.problem(snap, sim.solids)
+        speed2 = squared_speeds(snap["v"])
+        found = self.problem(snap, sim.solids, speed2)
         if found is not None:
             reason, where = found
             k = where[0]
@@ -64,7 +73,7 @@ class Diagnostics:
                                  f" ({len(where)} particles)", details)
         fluid = snap["kind"] == Kind.FLUID
         if fluid.any() and solver.steps > 0:
-            self.max_speed = max(self.max_speed, float(np.linalg.norm(snap["v"][fluid], axis=1).max()))
+            self.max_speed = max(self.max_speed, math.sqrt(float(speed2[fluid].max())))
             ratio = snap["n"][fluid] / solver.n0
             self.min_n_ratio = min(self.min_n_ratio, float(ratio.min()))
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))

@@ -73,7 +73,7 @@ class Diagnostics:
                                  f" ({len(where)} particles)", details)
         fluid = snap["kind"] == Kind.FLUID
         if fluid.any() and solver.steps > 0:
-            self.max_speed = max(self.max_speed, math.sqrt(float(speed2[fluid].max())))
+            self.max_speed = max(self.max_speed, float(np.sqrt(speed2[fluid].max())))  # in the snapshot's precision
             ratio = snap["n"][fluid] / solver.n0
             self.min_n_ratio = min(self.min_n_ratio, float(ratio.min()))
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))

@@ -76,7 +76,8 @@ class Solver:
         for effect in scene.effects:
             grid_options.update(effect.grid_options())
         self.grid = NeighbourGrid(scene.domain, ph.re, capacity, skin=SKIN_OVER_L0 * ph.l0, **grid_options)
-        self.half_skin = 0.5 * self.grid.skin
+        # in the kernels' precision, so that the host and the one-launch step decide alike
+        self.half_skin = float(self.state.numpy_real(0.5 * self.grid.skin))
         self.acc = ti.Vector.field(DIM, float, shape=capacity)  # per-particle sum of a stage
         self.dt_field = ti.field(float, shape=())  # the time step of the next step
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
@@ -253,9 +254,11 @@ class Solver:
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
             self.grid.note_move(self.particles, i)
-        if count > 0:
-            for effect in ti.static(self.on_end_of_step):
-                effect.end_of_step()
+
+    @ti.func
+    def _end_of_step_hooks(self):
+        for effect in ti.static(self.on_end_of_step):
+            effect.end_of_step()
 
     @ti.kernel
     def _predict(self, lists: ti.template()) -> float:
@@ -276,6 +279,7 @@ class Solver:
         r^{n+1} = r* + dt (u^{n+1} - u*); the effects' hooks. Returns the largest move since the
         lists were built."""
         self._correct_loops(lists, self.state.n_live[None])
+        self._end_of_step_hooks()
         return self.grid.moved[None]
 
     @ti.kernel
@@ -290,6 +294,8 @@ class Solver:
         count = ti.select(holds, self.state.n_live[None], 0)
         self._density_loop(lists, count)
         self._correct_loops(lists, count)
+        if holds:
+            self._end_of_step_hooks()
         return ti.math.vec2(ti.select(holds, self.grid.moved[None], predict_move), ti.select(holds, 1.0, 0.0))
 
     def step(self) -> None:

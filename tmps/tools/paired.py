@@ -9,8 +9,9 @@ not compare two codes. Here both codes run in the same process on the same scene
 they take turns for ``--chunks`` chunks of ``--steps`` steps each, so that both see the same
 moments of the machine. Printed: each code's ns per fluid particle-step (wall time and process
 time, minimum and median over the chunks), the median of the chunk-by-chunk ratios (this tree over
-the commit) and whether the two states are the same at the end. The dam break takes the study's
-c dt / l0 = 0.3; other scenes their own dt.
+the commit) and whether the two states (positions, velocities, pressure, number density, kinds)
+are the same at the end. The dam break takes the study's c dt / l0 = 0.3; other scenes their own dt.
+The two trees share this tree's packaged data (``tmps/data``).
 """
 import argparse
 import importlib
@@ -44,7 +45,7 @@ def unpack_commit(rev: str, into: Path) -> Path:
     return into
 
 
-def warmed_solver(package: str, scenes: Path, scene_name: str, l0: float):
+def warmed_solver(package: str, scenes: Path, scene_name: str, l0: float, out: Path):
     scene_module = importlib.import_module(f"{package}.scene")
     runner = importlib.import_module(f"{package}.runner")
     from dataclasses import replace
@@ -54,7 +55,8 @@ def warmed_solver(package: str, scenes: Path, scene_name: str, l0: float):
     if scene_name == "dam_break":
         settings.append(f"dt={ACOUSTIC_COURANT * l0 / scene_module.load_scene(path, settings).physics.c}")
     scene = replace(scene_module.load_scene(path, settings), probes=())
-    run = runner.Assembly(scene, Path(tempfile.mkdtemp()), video=False)
+    out.mkdir(parents=True, exist_ok=True)
+    run = runner.Assembly(scene, out, video=False)
     run.sim.t_end = 0.1 if scene_name == "dam_break" else 1.0
     run.sim.run()
     return run.solver
@@ -70,18 +72,24 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.chunks < 1 or args.steps < 1:
         ap.error("--chunks and --steps must be >= 1")
-    import numpy as np
-    import taichi as ti
-
     from tmps import runtime
     from tmps.scene import load_scene
 
     l0 = args.l0 or load_scene(SCENES_DIR / f"{args.scene}.py", []).physics.l0
-    scratch = unpack_commit(args.base, Path(tempfile.mkdtemp()))
-    sys.path.insert(0, str(scratch))
-    runtime.init("cpu")
-    solvers = {"base": warmed_solver(BASE_PACKAGE, scratch / "scenes", args.scene, l0),
-               "this tree": warmed_solver("tmps", SCENES_DIR, args.scene, l0)}
+    with tempfile.TemporaryDirectory() as tmp:
+        scratch = unpack_commit(args.base, Path(tmp))
+        sys.path.insert(0, str(scratch))
+        runtime.init("cpu")
+        solvers = {"base": warmed_solver(BASE_PACKAGE, scratch / "scenes", args.scene, l0, scratch / "base_run"),
+                   "this tree": warmed_solver("tmps", SCENES_DIR, args.scene, l0, scratch / "this_run")}
+        compare(solvers, args, l0)
+    return 0
+
+
+def compare(solvers: dict, args, l0: float) -> None:
+    import numpy as np
+    import taichi as ti
+
     wall = {name: [] for name in solvers}
     cpu = {name: [] for name in solvers}
     for _ in range(args.chunks):
@@ -106,9 +114,8 @@ def main(argv=None) -> int:
         print(f"this tree / base, {label} time: median of the chunk ratios {statistics.median(ratios):.3f}")
     a, b = (s.state.snapshot() for s in solvers.values())
     same = len(a["id"]) == len(b["id"]) and all(
-        np.array_equal(a[k][np.argsort(a["id"])], b[k][np.argsort(b["id"])]) for k in ("x", "v"))
+        np.array_equal(a[k][np.argsort(a["id"])], b[k][np.argsort(b["id"])]) for k in ("x", "v", "p", "n", "kind"))
     print(f"same state after {solvers['base'].steps} steps: {'yes' if same else 'no'}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -45,11 +45,9 @@ class Diagnostics:
         if fast.any():
             return f"speed above the sound speed c = {self.speed_limit:.3g} m/s", np.flatnonzero(fast)
         half = 0.5 * self.physics.l0
-        px, py = x.T  # rows of the transposed view: contiguous comparisons below
-        px, py = np.ascontiguousarray(px), np.ascontiguousarray(py)
+        columns = np.asfortranarray(x)  # each coordinate contiguous for Box.contains
         for box in solids:
-            core = box.grown(-half)
-            inside = fluid & (px > core.x0) & (px < core.x1) & (py > core.y0) & (py < core.y1)
+            inside = fluid & box.grown(-half).contains(columns)
             if inside.any():
                 return (f"fluid inside the solid [{box.x0:.4g}, {box.x1:.4g}] x [{box.y0:.4g}, {box.y1:.4g}] m",
                         np.flatnonzero(inside))

@@ -35,11 +35,11 @@ FLUID, DUMMY, INFLOW = int(Kind.FLUID), int(Kind.DUMMY), int(Kind.INFLOW)
 GROWTH = 1.25  # a list that overflows grows to this times the longest list found
 
 
-@ti.data_oriented
 class NeighbourLists:
     """``rows[i, k]`` for k < ``count[i]``: the slots of particle i's neighbours, as the build writes
     them; ``index[start[i]:start[i + 1]]``: the same, packed end to end, which the sums read. The
-    lists live in a Taichi tree of their own, so that growing them replaces that tree and nothing else."""
+    lists live in a Taichi tree of their own, so that growing them replaces that tree and nothing else.
+    A plain class (it has no kernels): a template argument of that kind costs less to launch with."""
 
     def __init__(self, capacity: int, width: int):
         self.capacity, self.width = int(capacity), int(width)
@@ -279,12 +279,20 @@ class NeighbourGrid:
         self.growths += 1
 
     @ti.func
-    def note_move(self, particles: ti.template(), i):
-        """Fold particle i's distance from where the lists saw it into ``moved`` (a particle that
-        moves: FLUID or INFLOW). A kernel sets ``moved`` to 0 before its loop of these."""
+    def move_of(self, particles: ti.template(), i):
+        """Particle i's distance from where the lists saw it, if it is of a kind that moves (FLUID or
+        INFLOW); 0 otherwise."""
         k = particles[i].kind
+        d = 0.0
         if k == FLUID or k == INFLOW:
-            ti.atomic_max(self.moved[None], (particles[i].x - self.x_ref[i]).norm())
+            d = (particles[i].x - self.x_ref[i]).norm()
+        return d
+
+    @ti.func
+    def note_move(self, particles: ti.template(), i):
+        """Fold particle i's ``move_of`` into ``moved`` (atomically: from a parallel loop). A kernel
+        sets ``moved`` to 0 before its loop of these."""
+        ti.atomic_max(self.moved[None], self.move_of(particles, i))
 
     @ti.kernel
     def _largest_move(self, particles: ti.template(), n_live: ti.template()) -> float:

@@ -22,6 +22,7 @@ Particle ledger (water = FLUID and INFLOW particles): created = present + remove
 exactly, at every step. A removed particle's slot is VACANT and parked far away (``vacate``) until
 the next build drops it, so the lists need no rebuild when water leaves.
 """
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -209,6 +210,7 @@ class Solver:
                     else:  # the viscosity is in the pairs' terms
                         self.acc[i] = self.lap_coeff * lap
         self.grid.moved[None] = 0.0
+        moved = 0.0  # the serial loop's largest move, kept in a register
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
             kind = self.particles[i].kind
@@ -223,7 +225,12 @@ class Solver:
                 self.particles[i].x += dt * v
             for effect in ti.static(self.on_predict):
                 effect.predict_particle(i, kind, dt)
-            self.grid.note_move(self.particles, i)
+            if ti.static(self.serial):  # the largest move in a register, without an atomic per particle
+                moved = ti.max(moved, self.grid.move_of(self.particles, i))
+            else:
+                self.grid.note_move(self.particles, i)
+        if ti.static(self.serial):
+            self.grid.moved[None] = moved
 
     @ti.func
     def _density_loop(self, lists: ti.template(), count):
@@ -243,6 +250,8 @@ class Solver:
                                                ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
         self.grid.moved[None] = 0.0
+        moved = 0.0
+        fluid = 0  # fluid particles moved, counted in a register by the serial loop
         ti.loop_config(serialize=self.serial)
         for i in range(count):
             kind = self.particles[i].kind
@@ -250,10 +259,19 @@ class Solver:
                 du = -dt * self.acc[i]
                 self.particles[i].v += du
                 self.particles[i].x += dt * du
-                self.fluid_steps.device[None] += 1
+                if ti.static(self.serial):
+                    fluid += 1
+                else:
+                    self.fluid_steps.device[None] += 1
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
-            self.grid.note_move(self.particles, i)
+            if ti.static(self.serial):  # the largest move in a register, without an atomic per particle
+                moved = ti.max(moved, self.grid.move_of(self.particles, i))
+            else:
+                self.grid.note_move(self.particles, i)
+        if ti.static(self.serial):
+            self.grid.moved[None] = moved
+            self.fluid_steps.device[None] += fluid
 
     @ti.func
     def _end_of_step_hooks(self):
@@ -283,11 +301,11 @@ class Solver:
         return self.grid.moved[None]
 
     @ti.kernel
-    def _whole_step(self, lists: ti.template()) -> ti.types.vector(2, float):
+    def _whole_step(self, lists: ti.template()) -> float:
         """Stages 1 to 4 in one launch, as ``_predict``, ``_density_and_pressure`` and ``_correct``
         would run them, when no effect acts on the host between them. Stages 2 to 4 run only if the
-        lists still hold at r*. Returns the largest move since the lists were built, and 1 if the
-        whole step ran (0 if it stopped after the prediction)."""
+        lists still hold at r*. Returns the largest move since the lists were built, or infinity if
+        it stopped after the prediction (the lists broke at r*): one scalar, the cheapest return."""
         self._predict_loops(lists)
         predict_move = self.grid.moved[None]
         holds = predict_move <= self.half_skin
@@ -296,7 +314,7 @@ class Solver:
         self._correct_loops(lists, count)
         if holds:
             self._end_of_step_hooks()
-        return ti.math.vec2(ti.select(holds, self.grid.moved[None], predict_move), ti.select(holds, 1.0, 0.0))
+        return ti.select(holds, self.grid.moved[None], ti.math.inf)
 
     def step(self) -> None:
         st = self.stages
@@ -306,9 +324,8 @@ class Solver:
             hook()
         if self.at_once and not any(due() for due in self.after_predict_due):
             # eqs. (4), (2), (10), (9), (3) in one launch; it stops after the prediction if the lists broke at r*
-            move, whole = st.whole_step(self.grid.lists)
-            self._move = float(move)
-            if whole:
+            self._move = st.whole_step(self.grid.lists)
+            if self._move != math.inf:  # the whole step ran
                 self.whole_steps += 1
                 self._end_step()
                 return

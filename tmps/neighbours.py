@@ -130,6 +130,10 @@ class NeighbourGrid:
 
     @ti.kernel
     def _bin(self, particles: ti.template(), scratch: ti.template(), n_live: ti.template()):
+        self.bin_loops(particles, scratch, n_live)
+
+    @ti.func
+    def bin_loops(self, particles: ti.template(), scratch: ti.template(), n_live: ti.template()):
         n = n_live[None]
         # 1. cell of each particle, and the count per cell
         ti.loop_config(serialize=self.serial)
@@ -218,6 +222,13 @@ class NeighbourGrid:
 
     @ti.kernel
     def _build(self, particles: ti.template(), n_live: ti.template(), lists: ti.template()) -> ti.i32:
+        self.build_loop(particles, n_live, lists)
+        return self.longest[None]
+
+    @ti.func
+    def build_loop(self, particles: ti.template(), n_live: ti.template(), lists: ti.template()):
+        """The rows of the lists, and in ``longest`` the longest list found (longer than the
+        lists' width: the rows were cut, and the lists must grow)."""
         self.longest[None] = 0
         for i in range(n_live[None]):
             xi = particles[i].x
@@ -241,7 +252,6 @@ class NeighbourGrid:
                                                       self.start[base + hi - self.nx + 1], count)
             lists.count[i] = ti.min(count, lists.width)
             ti.atomic_max(self.longest[None], count)
-        return self.longest[None]
 
     def build_lists(self, state) -> None:
         """Bin ``state`` (see ``bin``), then list every particle's neighbours within r_e + skin,
@@ -256,7 +266,11 @@ class NeighbourGrid:
 
     @ti.kernel
     def _pack(self, n_live: ti.template(), lists: ti.template()):
-        n = n_live[None]
+        self.pack_loops(n_live[None], lists)
+
+    @ti.func
+    def pack_loops(self, n, lists: ti.template()):
+        """The rows of particles 0..n-1 packed end to end."""
         total = 0
         ti.loop_config(serialize=True)
         for i in range(n):

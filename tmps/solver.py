@@ -96,13 +96,14 @@ class Solver:
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
-            correct=self._correct, whole_step=self._whole_step,
+            correct=self._correct, whole_step=self._whole_step, rebuild_and_finish=self._rebuild_and_finish,
             **{hook: [getattr(rt, hook) for rt in self.runtimes_with(hook)] for hook, _ in HOST_HOOKS})
         # The whole step runs in one launch (``_whole_step``) when no effect acts on the host inside
         # it: none at r* or after the pressure, and none after the prediction in this step.
         self.at_once = not (self.stages.at_rstar or self.stages.after_pressure)
         self.after_predict_due = [rt.after_predict_due for rt in self.runtimes_with("after_predict")]
         self.whole_steps = 0  # steps run in one launch
+        self.rebuilt_at_once = 0  # steps run in two: the one-launch step, then the lists built at r* and the rest of it
 
         self.state.load(scene.particles)
         self._time = 0.0
@@ -316,6 +317,25 @@ class Solver:
             self._end_of_step_hooks()
         return ti.select(holds, self.grid.moved[None], ti.math.inf)
 
+    @ti.kernel
+    def _rebuild_and_finish(self, lists: ti.template()) -> float:
+        """The rest of a one-launch step that stopped after the prediction (the lists broke at r*),
+        in one more launch: the lists built again at r* (bin, build and pack, as
+        ``NeighbourGrid.build_lists`` runs them), then stages 2 to 4 as ``_whole_step`` runs them.
+        Returns the largest move since the build, or infinity if a list did not fit the lists'
+        width: then nothing after the build ran, and the host grows the lists and goes on stage by
+        stage."""
+        self.grid.bin_loops(self.particles, self.state.scratch, self.state.n_live)
+        self.grid.build_loop(self.particles, self.state.n_live, lists)
+        fits = self.grid.longest[None] <= lists.width
+        count = ti.select(fits, self.state.n_live[None], 0)
+        self.grid.pack_loops(count, lists)
+        self._density_loop(lists, count)
+        self._correct_loops(lists, count)
+        if fits:
+            self._end_of_step_hooks()
+        return ti.select(fits, self.grid.moved[None], ti.math.inf)
+
     def step(self) -> None:
         st = self.stages
         if not self.lists_hold():
@@ -325,7 +345,15 @@ class Solver:
         if self.at_once and not any(due() for due in self.after_predict_due):
             # eqs. (4), (2), (10), (9), (3) in one launch; it stops after the prediction if the lists broke at r*
             self._move = st.whole_step(self.grid.lists)
-            if self._move != math.inf:  # the whole step ran
+            if self._move == math.inf:  # the lists broke at r*: built again there, and the step finished, in one more launch
+                self._move = st.rebuild_and_finish(self.grid.lists)
+                if self._move != math.inf:
+                    self.grid.builds += 1
+                    self.rebuilt_at_once += 1
+                    self._end_step()
+                    return
+                # a list outgrew the lists: the staged path below grows them and builds them again
+            else:
                 self.whole_steps += 1
                 self._end_step()
                 return

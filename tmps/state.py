@@ -3,6 +3,7 @@ import numpy as np
 import taichi as ti
 
 from tmps.geometry import ParticleSet
+from tmps.runtime import serialize_light_loops
 
 
 @ti.data_oriented
@@ -21,6 +22,7 @@ class ParticleState:
         self.n_live = ti.field(ti.i32, shape=())
         self.real = ti.lang.impl.current_cfg().default_fp
         self.numpy_real = np.float64 if self.real == ti.f64 else np.float32  # the host's twin of ``real``
+        self.serial = serialize_light_loops()  # the copy to the host is an O(1)-per-particle loop
 
     def load(self, particles: ParticleSet) -> None:
         n = len(particles)
@@ -41,6 +43,7 @@ class ParticleState:
     @ti.kernel
     def _export(self, x: ti.types.ndarray(), v: ti.types.ndarray(), p: ti.types.ndarray(), n: ti.types.ndarray(),
                 kind: ti.types.ndarray(), pid: ti.types.ndarray()):
+        ti.loop_config(serialize=self.serial)
         for i in range(x.shape[0]):
             for d in ti.static(range(2)):
                 x[i, d] = self.particles[i].x[d]

@@ -302,18 +302,12 @@ class NeighbourGrid:
             d = (particles[i].x - self.x_ref[i]).norm()
         return d
 
-    @ti.func
-    def note_move(self, particles: ti.template(), i):
-        """Fold particle i's ``move_of`` into ``moved`` (atomically: from a parallel loop). A kernel
-        sets ``moved`` to 0 before its loop of these."""
-        ti.atomic_max(self.moved[None], self.move_of(particles, i))
-
     @ti.kernel
     def _largest_move(self, particles: ti.template(), n_live: ti.template()) -> float:
-        self.moved[None] = 0.0
+        moved = 0.0
         for i in range(n_live[None]):
-            self.note_move(particles, i)
-        return self.moved[None]
+            ti.atomic_max(moved, self.move_of(particles, i))
+        return moved
 
     def largest_move(self, state) -> float:
         """The largest distance a particle that moves has gone since the build."""

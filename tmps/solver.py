@@ -210,8 +210,10 @@ class Solver:
                         self.acc[i] = self.nu * self.lap_coeff * lap
                     else:  # the viscosity is in the pairs' terms
                         self.acc[i] = self.lap_coeff * lap
-        self.grid.moved[None] = 0.0
-        moved = 0.0  # the serial loop's largest move, kept in a register
+        # The loop's largest move and (in the correction) its count of fluid particles are
+        # reductions into kernel-scope scalars: atomic in a parallel loop (GPUs), in a register in
+        # a serial one (CPUs), where an atomic update of a field per particle costs a memory round trip.
+        moved = 0.0
         ti.loop_config(serialize=self.serial)
         for i in range(self.state.n_live[None]):
             kind = self.particles[i].kind
@@ -226,12 +228,8 @@ class Solver:
                 self.particles[i].x += dt * v
             for effect in ti.static(self.on_predict):
                 effect.predict_particle(i, kind, dt)
-            if ti.static(self.serial):  # the largest move in a register, without an atomic per particle
-                moved = ti.max(moved, self.grid.move_of(self.particles, i))
-            else:
-                self.grid.note_move(self.particles, i)
-        if ti.static(self.serial):
-            self.grid.moved[None] = moved
+            ti.atomic_max(moved, self.grid.move_of(self.particles, i))
+        self.grid.moved[None] = moved
 
     @ti.func
     def _density_loop(self, lists: ti.template(), count):
@@ -250,9 +248,8 @@ class Solver:
                 grad = self.grid.neighbour_sum(lists, self.particles, i, self._pressure_gradient_term,
                                                ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
-        self.grid.moved[None] = 0.0
         moved = 0.0
-        fluid = 0  # fluid particles moved, counted in a register by the serial loop
+        fluid = 0  # fluid particles moved
         ti.loop_config(serialize=self.serial)
         for i in range(count):
             kind = self.particles[i].kind
@@ -260,19 +257,12 @@ class Solver:
                 du = -dt * self.acc[i]
                 self.particles[i].v += du
                 self.particles[i].x += dt * du
-                if ti.static(self.serial):
-                    fluid += 1
-                else:
-                    self.fluid_steps.device[None] += 1
+                fluid += 1
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
-            if ti.static(self.serial):  # the largest move in a register, without an atomic per particle
-                moved = ti.max(moved, self.grid.move_of(self.particles, i))
-            else:
-                self.grid.note_move(self.particles, i)
-        if ti.static(self.serial):
-            self.grid.moved[None] = moved
-            self.fluid_steps.device[None] += fluid
+            ti.atomic_max(moved, self.grid.move_of(self.particles, i))
+        self.grid.moved[None] = moved
+        self.fluid_steps.device[None] += fluid
 
     @ti.func
     def _end_of_step_hooks(self):

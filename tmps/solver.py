@@ -9,7 +9,9 @@ One step, as ``step`` reads:
 Every neighbour sum runs over the neighbour lists (neighbours.py), which are rebuilt only when a
 particle has moved more than half their skin since the last build, when particles were added, or
 when a structure was rebuilt. The prediction and correction kernels return the largest such move,
-so the host decides without another launch.
+so the host decides without another launch. When no effect acts on the host inside the step, the
+four stages run in one launch (``_whole_step``); if the lists broke at r*, one more launch builds
+them there and finishes the step (``_rebuild_and_finish``).
 
 The effects a scene names (tmps/effects) plug in at named points: per-particle functions inside
 the prediction kernel (inflow, outflow) and the correction kernel (time-step guard), host code after

@@ -103,7 +103,6 @@ class NeighbourGrid:
         self.n_nonfinite = ti.field(ti.i32, shape=())  # of those, with a NaN or infinite position
         self.x_ref = ti.Vector.field(2, float, shape=capacity)  # positions when the lists were built
         self.longest = ti.field(ti.i32, shape=())  # the longest list found by the last build
-        self.moved = ti.field(float, shape=())  # the largest move since the build
         self.capacity = int(capacity)
         self.lists = NeighbourLists(capacity, list_width or self.default_width(re, skin))
         self.builds = 0  # list builds so far

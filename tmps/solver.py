@@ -231,7 +231,7 @@ class Solver:
             for effect in ti.static(self.on_predict):
                 effect.predict_particle(i, kind, dt)
             ti.atomic_max(moved, self.grid.move_of(self.particles, i))
-        self.grid.moved[None] = moved
+        return moved
 
     @ti.func
     def _density_loop(self, lists: ti.template(), count):
@@ -263,21 +263,32 @@ class Solver:
                 for effect in ti.static(self.on_corrected):
                     effect.corrected_particle(i, self.acc[i])
             ti.atomic_max(moved, self.grid.move_of(self.particles, i))
-        self.grid.moved[None] = moved
         self.fluid_steps.device[None] += fluid
+        return moved
 
     @ti.func
     def _end_of_step_hooks(self):
         for effect in ti.static(self.on_end_of_step):
             effect.end_of_step()
 
+    @ti.func
+    def _finish_step(self, lists: ti.template(), go):
+        """Stages 2 to 4 as ``_density_and_pressure`` and ``_correct`` run them, if ``go`` (the
+        lists hold at r*). Returns the largest move since the lists were built, or infinity if not
+        ``go``: then no particle was visited (the loops run over none)."""
+        count = ti.select(go, self.state.n_live[None], 0)
+        self._density_loop(lists, count)
+        moved = self._correct_loops(lists, count)
+        if go:
+            self._end_of_step_hooks()
+        return ti.select(go, moved, ti.math.inf)
+
     @ti.kernel
     def _predict(self, lists: ti.template()) -> float:
         """Stage 1, the explicit part of eq. (2): nu <lap u>_i by eq. (4) at r^n (fluid only), then
         u* = u + dt (nu <lap u> + g), r* = r + dt u*; then the effects' particle hooks (inflow
         moves, outflow removes). Returns the largest move since the lists were built."""
-        self._predict_loops(lists)
-        return self.grid.moved[None]
+        return self._predict_loops(lists)
 
     @ti.kernel
     def _density_and_pressure(self, lists: ti.template()):
@@ -289,9 +300,9 @@ class Solver:
         """Stages 3 and 4: <grad P>_i by eq. (3), then u^{n+1} = u* - dt <grad P> / rho0 and
         r^{n+1} = r* + dt (u^{n+1} - u*); the effects' hooks. Returns the largest move since the
         lists were built."""
-        self._correct_loops(lists, self.state.n_live[None])
+        moved = self._correct_loops(lists, self.state.n_live[None])
         self._end_of_step_hooks()
-        return self.grid.moved[None]
+        return moved
 
     @ti.kernel
     def _whole_step(self, lists: ti.template()) -> float:
@@ -299,15 +310,7 @@ class Solver:
         would run them, when no effect acts on the host between them. Stages 2 to 4 run only if the
         lists still hold at r*. Returns the largest move since the lists were built, or infinity if
         it stopped after the prediction (the lists broke at r*): one scalar, the cheapest return."""
-        self._predict_loops(lists)
-        predict_move = self.grid.moved[None]
-        holds = predict_move <= self.half_skin
-        count = ti.select(holds, self.state.n_live[None], 0)
-        self._density_loop(lists, count)
-        self._correct_loops(lists, count)
-        if holds:
-            self._end_of_step_hooks()
-        return ti.select(holds, self.grid.moved[None], ti.math.inf)
+        return self._finish_step(lists, self._predict_loops(lists) <= self.half_skin)
 
     @ti.kernel
     def _rebuild_and_finish(self, lists: ti.template()) -> float:
@@ -320,13 +323,8 @@ class Solver:
         self.grid.bin_loops(self.particles, self.state.scratch, self.state.n_live)
         self.grid.build_loop(self.particles, self.state.n_live, lists)
         fits = self.grid.longest[None] <= lists.width
-        count = ti.select(fits, self.state.n_live[None], 0)
-        self.grid.pack_loops(count, lists)
-        self._density_loop(lists, count)
-        self._correct_loops(lists, count)
-        if fits:
-            self._end_of_step_hooks()
-        return ti.select(fits, self.grid.moved[None], ti.math.inf)
+        self.grid.pack_loops(ti.select(fits, self.state.n_live[None], 0), lists)
+        return self._finish_step(lists, fits)
 
     def step(self) -> None:
         st = self.stages

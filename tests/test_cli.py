@@ -52,6 +52,9 @@ BAD_INPUTS = [(SCENES / "hydrostatic.py", args, message) for args, message in [
     (["--set", "viscosity=false"], "viscosity = False"),
     (["--set", "g_x=0"], "g_x = 0.0"),
     (["--set", "columns=4"], "columns = 4"),
+]] + [(SCENES / "plunging.py", args, message) for args, message in [
+    (["--set", "back_wall_top=0.12"], "back_wall_top = 0.12"),
+    (["--set", "back_wall_top=0.5"], "no higher than the side walls"),
 ]]
 
 

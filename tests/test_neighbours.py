@@ -1,12 +1,13 @@
 """Neighbour search by counting sort and neighbour lists equals brute force, with particles on cell
-edges and outside, across the seam of a periodic domain, after moves within half the skin, and
-with lists that must grow."""
+edges and outside, across the seam of a periodic domain, after moves within half the skin, with
+lists that must grow, and without the dummies for the sums they take no part in."""
 import numpy as np
 import pytest
 import taichi as ti
 
 from tmps.errors import InputError
 from tmps.geometry import Box
+from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
 from tmps.state import ParticleState
 
@@ -19,16 +20,17 @@ def brute_force(x, re, period=None):
     return (d > 0) & (d < re)
 
 
-def load(state, x):
+def load(state, x, kinds=None):
     n = len(x)
     state.particles.from_numpy({
         "x": x.astype(np.float32), "v": np.zeros((n, 2), np.float32),
-        "p": np.zeros(n, np.float32), "n": np.zeros(n, np.float32), "kind": np.zeros(n, np.int32),
+        "p": np.zeros(n, np.float32), "n": np.zeros(n, np.float32),
+        "kind": np.zeros(n, np.int32) if kinds is None else kinds.astype(np.int32),
         "id": np.arange(n, dtype=np.int32)})
     state.n_live[None] = n
 
 
-def neighbour_moments(state, grid):
+def neighbour_moments(state, grid, without_dummies=False):
     """count, sum of ids, of ids^2 and of ids^3 of each particle's neighbours, by particle id"""
     moments = ti.Vector.field(4, ti.f64, shape=state.capacity)
 
@@ -40,8 +42,12 @@ def neighbour_moments(state, grid):
     @ti.kernel
     def gather_neighbours(lists: ti.template()):
         for i in range(state.n_live[None]):
-            moments[state.particles[i].id] = grid.neighbour_sum(lists, state.particles, i, id_moments,
-                                                                ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64))
+            zero = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
+            if ti.static(without_dummies):
+                moments[state.particles[i].id] = grid.neighbour_sum_without_dummies(lists, state.particles, i,
+                                                                                    id_moments, zero)
+            else:
+                moments[state.particles[i].id] = grid.neighbour_sum(lists, state.particles, i, id_moments, zero)
 
     gather_neighbours(grid.lists)
     return moments.to_numpy()
@@ -198,3 +204,44 @@ def test_lists_that_would_overflow_grow_and_miss_nothing():
 def test_periodic_domain_narrower_than_the_window_is_refused():
     with pytest.raises(InputError, match="periodic domain must be at least"):
         NeighbourGrid(Box(0.0, 0.0, 0.04, 0.05), 0.021, 10, periodic_x=True)
+
+
+def test_packed_lists_hold_the_dummies_last_and_the_sums_without_them_skip_them():
+    """Each packed list holds the row's neighbours that are not DUMMY first, then its DUMMY ones, each
+    part in the row's order; the sum without dummies sees exactly the pairs closer than r_e that are
+    not dummies, and the whole sum every pair."""
+    rng = np.random.default_rng(6)
+    re, skin = 0.021, 0.005
+    domain = Box(0.0, 0.0, 0.2, 0.1)
+    x = rng.uniform([0, 0], [0.2, 0.1], size=(700, 2))
+    kinds = np.where(x[:, 1] < 0.02, int(Kind.DUMMY), np.where(x[:, 1] < 0.03, int(Kind.WALL), int(Kind.FLUID)))
+    n = len(x)
+    state = ParticleState(n)
+    grid = NeighbourGrid(domain, re, n, skin=skin)
+    load(state, x, kinds)
+    grid.build_lists(state)
+    snap = state.snapshot()
+    lists = grid.lists
+    count, rows = lists.count.to_numpy()[:n], lists.rows.to_numpy()[:n]
+    start, index, dummies_from = lists.start.to_numpy(), lists.index.to_numpy(), lists.dummies_from.to_numpy()
+    dummy = snap["kind"] == int(Kind.DUMMY)
+    mixed = 0
+    for i in range(n):
+        row = rows[i, :count[i]]
+        packed = index[start[i]:start[i + 1]]
+        np.testing.assert_array_equal(packed, np.concatenate([row[~dummy[row]], row[dummy[row]]]), err_msg=f"slot {i}")
+        assert dummies_from[i] - start[i] == np.count_nonzero(~dummy[row])
+        mixed += bool(dummy[row].any() and (~dummy[row]).any())
+    assert mixed > 50  # many lists hold both
+    placed = np.empty_like(x)
+    placed[snap["id"]] = snap["x"]
+    near = brute_force(placed.astype(np.float64), re)
+    is_dummy = np.zeros(n, bool)
+    is_dummy[snap["id"][dummy]] = True
+    whole, without = neighbour_moments(state, grid), neighbour_moments(state, grid, without_dummies=True)
+    for pid in np.flatnonzero(~is_dummy):  # dummies have no list
+        for got, ids in ((whole, np.flatnonzero(near[pid])), (without, np.flatnonzero(near[pid] & ~is_dummy))):
+            ids = ids.astype(np.float64)
+            np.testing.assert_array_equal(got[pid], [len(ids), ids.sum(), (ids**2).sum(), (ids**3).sum()],
+                                          err_msg=f"particle {pid}")
+    assert (whole[~is_dummy, 0] > without[~is_dummy, 0]).sum() > 50

@@ -44,6 +44,7 @@ class FlumeParams(SceneParams):
     gauges_x: typing.Tuple[float, ...] = ()  # water-level gauges besides those at 10, 30, 60 cm and the station [m]
     probe_points: typing.Tuple[float, ...] = ()  # point probes of u, v, P: x1,y1,x2,y2,... [m]
     wall_height: float = 0.30  # flume side-wall height above the downstream bed [m]
+    back_wall_top: typing.Optional[float] = None  # top of the wall behind the inflow zone, above the downstream bed [m]; None: h_step + 2 h_in
     controller: str = "pi"  # "pi": weir-equation start, then PI; "integral": crest += control_gain * error
     control_start: typing.Optional[float] = None  # controller starts [s]; None: 4 s with "pi", 2 s with "integral"
     control_interval: float = 2.0  # controller period [s]
@@ -72,6 +73,10 @@ class FlumeParams(SceneParams):
                 self.weir_thickness, f"must be >= 3 l0 = {3 * self.l0} m")
         require(self.wall_height > self.h_step + self.h_in, "wall_height", self.wall_height,
                 f"side walls must be higher than the inflow surface (h_step + h_in = {self.h_step + self.h_in} m)")
+        if self.back_wall_top is not None:
+            require(self.h_step + self.h_in < self.back_wall_top <= self.wall_height, "back_wall_top", self.back_wall_top,
+                    f"the wall behind the inflow must rise above the inflow surface and no higher than the side walls: "
+                    f"({self.h_step + self.h_in:.4g}, {self.wall_height:.4g}] m")
         require(0 < self.station_x < self.weir_x, "station_x", self.station_x,
                 f"the station must lie between the step (0) and the weir (weir_x = {self.weir_x} m)")
         require(self.h_weir is not None or self.h_out is not None, "h_weir", self.h_weir,
@@ -120,6 +125,11 @@ class FlumeParams(SceneParams):
     @property
     def plate_thickness(self) -> float:
         return self.weir_thickness if self.weir_thickness is not None else 4 * self.l0
+
+    @property
+    def back_wall_y(self) -> float:
+        """The top of the wall behind the inflow zone, above the downstream bed [m]."""
+        return self.back_wall_top if self.back_wall_top is not None else self.h_step + 2 * self.h_in
 
     @property
     def q_in(self) -> float:
@@ -172,7 +182,7 @@ def build_flume(p: FlumeParams, name: str) -> Scene:
     x0 = inflow.x_start - t
     solids = (
         Box(x0, -t, 0.0, p.h_step),  # upstream bed and the step face at x = 0
-        Box(x0, -t, inflow.x_start, p.h_step + 2 * p.h_in),  # back wall behind the inflow zone
+        Box(x0, -t, inflow.x_start, p.back_wall_y),  # back wall behind the inflow zone
         Box(0.0 - l0, -t, x_outlet, 0.0),  # downstream bed
     )
     bounds = Box(x0, -t, x_outlet, p.wall_height)

@@ -10,9 +10,12 @@ it is deactivated and counted in ``n_left``. VACANT slots (removed particles) go
 ``build_lists`` then lists, for every particle that takes part in a sum (all but DUMMY), every
 particle within r_e + ``skin`` in cell order, and records the positions it saw (``x_ref``). The
 build writes each list into a row of fixed width (``rows``); ``pack`` then lays the rows end to end
-(compressed sparse rows: ``start``, ``index``), which the sums read. The sums are bound by memory
-traffic, and the packed lists hold only the entries in use (17 of a row's 32 in the dam break at
-l0 = 2 mm); the neighbour passes take about a fifth less time over them. While no particle has
+(compressed sparse rows: ``start``, ``index``), which the sums read, each list's DUMMY neighbours
+after the others (``dummies_from``). The sums are bound by memory traffic, and the packed lists hold
+only the entries in use (17 of a row's 32 in the dam break at l0 = 2 mm); the neighbour passes take
+about a fifth less time over them. Dummies only complete the number density (eq. 10), so the sums
+of the Laplacian (4) and the pressure gradient (3) stop where the dummies begin
+(``neighbour_sum_without_dummies``): they read no particle's kind to mask them. While no particle has
 moved more than skin / 2 since, every pair closer than r_e is in the lists (``neighbour_sum`` masks
 the pairs farther than r_e), so the step re-bins only when the largest move passes skin / 2 (see
 ``Solver.step``). A list longer than the lists' width is never cut: ``build_lists`` finds the
@@ -37,7 +40,8 @@ GROWTH = 1.25  # a list that overflows grows to this times the longest list foun
 
 class NeighbourLists:
     """``rows[i, k]`` for k < ``count[i]``: the slots of particle i's neighbours, as the build writes
-    them; ``index[start[i]:start[i + 1]]``: the same, packed end to end, which the sums read. The
+    them; ``index[start[i]:start[i + 1]]``: the same, packed end to end, which the sums read, those
+    that are not DUMMY first and the DUMMY ones from ``dummies_from[i]`` on, each part in the rows' order. The
     lists live in a Taichi tree of their own, so that growing them replaces that tree and nothing else.
     A plain class (it has no kernels): a template argument of that kind costs less to launch with."""
 
@@ -48,8 +52,9 @@ class NeighbourLists:
         self.count = ti.field(ti.i32)
         self.start = ti.field(ti.i32)
         self.index = ti.field(ti.i32)
+        self.dummies_from = ti.field(ti.i32)
         builder.dense(ti.ij, (self.capacity, self.width)).place(self.rows)
-        builder.dense(ti.i, self.capacity).place(self.count)
+        builder.dense(ti.i, self.capacity).place(self.count, self.dummies_from)
         builder.dense(ti.i, self.capacity + 1).place(self.start)
         builder.dense(ti.i, self.capacity * self.width).place(self.index)
         self.tree = builder.finalize()
@@ -264,12 +269,12 @@ class NeighbourGrid:
         self.builds += 1
 
     @ti.kernel
-    def _pack(self, n_live: ti.template(), lists: ti.template()):
-        self.pack_loops(n_live[None], lists)
+    def _pack(self, particles: ti.template(), n_live: ti.template(), lists: ti.template()):
+        self.pack_loops(particles, n_live[None], lists)
 
     @ti.func
-    def pack_loops(self, n, lists: ti.template()):
-        """The rows of particles 0..n-1 packed end to end."""
+    def pack_loops(self, particles: ti.template(), n, lists: ti.template()):
+        """The rows of particles 0..n-1 packed end to end, each list's DUMMY neighbours last."""
         total = 0
         ti.loop_config(serialize=True)
         for i in range(n):
@@ -277,13 +282,22 @@ class NeighbourGrid:
             total += lists.count[i]
         lists.start[n] = total
         for i in range(n):
-            first = lists.start[i]
+            m = lists.start[i]
             for k in range(lists.count[i]):
-                lists.index[first + k] = lists.rows[i, k]
+                j = lists.rows[i, k]
+                if particles[j].kind != DUMMY:
+                    lists.index[m] = j
+                    m += 1
+            lists.dummies_from[i] = m
+            for k in range(lists.count[i]):
+                j = lists.rows[i, k]
+                if particles[j].kind == DUMMY:
+                    lists.index[m] = j
+                    m += 1
 
     def pack(self, state) -> None:
-        """Pack the rows end to end (``start``, ``index``) for ``state``'s live particles."""
-        self._pack(state.n_live, self.lists)
+        """Pack the rows end to end (``start``, ``index``, ``dummies_from``) for ``state``'s live particles."""
+        self._pack(state.particles, state.n_live, self.lists)
 
     def grow(self, width: int) -> None:
         """Replace the lists by wider ones (kernels that take them recompile once)."""
@@ -321,9 +335,20 @@ class NeighbourGrid:
         singular. ``term`` must be free of side effects: it is evaluated for every listed particle
         and masked, which in a disordered flow is faster than an unpredictable branch.
         """
+        return self._sum_listed(lists, particles, i, lists.start[i + 1], term, init)
+
+    @ti.func
+    def neighbour_sum_without_dummies(self, lists: ti.template(), particles: ti.template(), i, term: ti.template(),
+                                      init):
+        """``neighbour_sum`` over the listed particles that are not DUMMY, for the sums that dummies
+        take no part in: the pairs, and their order, that a ``term`` masking the dummies to zero sums."""
+        return self._sum_listed(lists, particles, i, lists.dummies_from[i], term, init)
+
+    @ti.func
+    def _sum_listed(self, lists: ti.template(), particles: ti.template(), i, end, term: ti.template(), init):
         acc = init
         xi = particles[i].x
-        for k in range(lists.start[i], lists.start[i + 1]):
+        for k in range(lists.start[i], end):
             acc = self._add_pair(particles, i, xi, lists.index[k], term, acc, init)
         return acc
 

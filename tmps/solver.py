@@ -175,22 +175,19 @@ class Solver:
 
     @ti.func
     def _laplacian_term(self, i, j, rij, r, inv_r):
-        # walls have zero velocity (no-slip), or take no part (free slip); dummies take no part
-        kind_j = self.particles[j].kind
-        takes_part = kind_j != DUMMY
+        # walls have zero velocity (no-slip), or take no part (free slip); dummies take no part (not summed)
+        weight = w(r, inv_r, self.re)
         if ti.static(self.free_slip):
-            takes_part = takes_part & (kind_j != WALL)
-        term = ti.select(takes_part, w(r, inv_r, self.re), 0.0) * \
-            (self.particles[j].v - self.particles[i].v)  # eq. (4), before its coefficient
+            weight = ti.select(self.particles[j].kind != WALL, weight, 0.0)
+        term = weight * (self.particles[j].v - self.particles[i].v)  # eq. (4), before its coefficient
         if ti.static(self.viscous_pairs):
             term *= self.pair_viscosity.pair_viscosity(i, j)  # the pair's viscosity in place of nu
         return term
 
     @ti.func
     def _pressure_gradient_term(self, i, j, rij, r, inv_r):
-        # dummies only complete number density
-        weight = ti.select(self.particles[j].kind != DUMMY, w_grad(r, inv_r, self.re), 0.0)
-        return (self.particles[j].p + self.particles[i].p) * weight * inv_r * inv_r * rij  # eq. (3), before its coefficient
+        # dummies only complete number density (not summed)
+        return (self.particles[j].p + self.particles[i].p) * w_grad(r, inv_r, self.re) * inv_r * inv_r * rij  # eq. (3), before its coefficient
 
     @ti.func
     def vacate(self, i):
@@ -207,7 +204,8 @@ class Solver:
         if ti.static(self.viscosity):
             for i in range(self.state.n_live[None]):
                 if self.particles[i].kind == FLUID:
-                    lap = self.grid.neighbour_sum(lists, self.particles, i, self._laplacian_term, ti.math.vec2(0.0))
+                    lap = self.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._laplacian_term,
+                                                                  ti.math.vec2(0.0))
                     if ti.static(not self.viscous_pairs):
                         self.acc[i] = self.nu * self.lap_coeff * lap
                     else:  # the viscosity is in the pairs' terms
@@ -247,8 +245,8 @@ class Solver:
         dt = self.dt_field[None]
         for i in range(count):
             if self.particles[i].kind == FLUID:
-                grad = self.grid.neighbour_sum(lists, self.particles, i, self._pressure_gradient_term,
-                                               ti.math.vec2(0.0))
+                grad = self.grid.neighbour_sum_without_dummies(lists, self.particles, i,
+                                                               self._pressure_gradient_term, ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
         moved = 0.0
         fluid = 0  # fluid particles moved
@@ -323,7 +321,7 @@ class Solver:
         self.grid.bin_loops(self.particles, self.state.scratch, self.state.n_live)
         self.grid.build_loop(self.particles, self.state.n_live, lists)
         fits = self.grid.longest[None] <= lists.width
-        self.grid.pack_loops(ti.select(fits, self.state.n_live[None], 0), lists)
+        self.grid.pack_loops(self.particles, ti.select(fits, self.state.n_live[None], 0), lists)
         return self._finish_step(lists, fits)
 
     def step(self) -> None:

@@ -9,7 +9,7 @@ from tmps.effects.base import Effect, EffectRuntime, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 
-FLUID, DUMMY = int(Kind.FLUID), int(Kind.DUMMY)
+FLUID = int(Kind.FLUID)
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class CollisionRuntime(EffectRuntime):
         approach = (self.particles[i].v - self.particles[j].v).dot(normal)
         kind = self.particles[j].kind
         share = ti.select(kind == FLUID, 0.5, 1.0) * (1.0 + self.restitution)
-        hit = (r < self.radius) & (approach > 0.0) & (kind != DUMMY)
+        hit = (r < self.radius) & (approach > 0.0)  # over the particles that are not DUMMY
         return ti.select(hit, -share * approach, 0.0) * normal
 
     @ti.kernel
@@ -48,7 +48,8 @@ class CollisionRuntime(EffectRuntime):
         dt = self.solver.dt_field[None]
         for i in range(self.solver.state.n_live[None]):
             if self.particles[i].kind == FLUID:
-                self.acc[i] = self.solver.grid.neighbour_sum(lists, self.particles, i, self._term, ti.math.vec2(0.0))
+                self.acc[i] = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._term,
+                                                                             ti.math.vec2(0.0))
         self.shift[None] = 0.0
         ti.loop_config(serialize=self.solver.serial)
         for i in range(self.solver.state.n_live[None]):

@@ -50,7 +50,7 @@ class PressureSmoothingRuntime(EffectRuntime):
 
     @ti.func
     def _term(self, i, j, rij, r, inv_r):
-        weight = ti.select(self.particles[j].kind != DUMMY, w(r, inv_r, self.re), 0.0)
+        weight = w(r, inv_r, self.re)  # over the particles that are not DUMMY
         return ti.math.vec2(weight * self.particles[j].p, weight)
 
     @ti.kernel
@@ -59,7 +59,8 @@ class PressureSmoothingRuntime(EffectRuntime):
             p_i = self.particles[i].p
             self.smoothed[i] = p_i
             if self.particles[i].kind != DUMMY and self.particles[i].kind != VACANT and p_i > 0.0:
-                s = self.solver.grid.neighbour_sum(lists, self.particles, i, self._term, ti.math.vec2(0.0))
+                s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._term,
+                                                                   ti.math.vec2(0.0))
                 mean = (self.self_w * p_i + s[0]) / (self.self_w + s[1])
                 self.smoothed[i] = (1.0 - self.alpha) * p_i + self.alpha * mean
         for i in range(self.solver.state.n_live[None]):

@@ -26,7 +26,7 @@ from tmps.errors import require
 from tmps.kinds import Kind
 from tmps.weights import w_grad
 
-FLUID, DUMMY = int(Kind.FLUID), int(Kind.DUMMY)
+FLUID = int(Kind.FLUID)
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class TurbulenceRuntime(EffectRuntime):
 
     @ti.func
     def _gradient_term(self, i, j, rij, r, inv_r):
-        weight = ti.select(self.particles[j].kind != DUMMY, w_grad(r, inv_r, self.re), 0.0) * inv_r * inv_r
+        weight = w_grad(r, inv_r, self.re) * inv_r * inv_r  # over the particles that are not DUMMY
         du = self.particles[j].v - self.particles[i].v
         return weight * du.outer_product(rij)
 
@@ -64,8 +64,8 @@ class TurbulenceRuntime(EffectRuntime):
         for i in range(self.solver.state.n_live[None]):
             self.nu_t[i] = 0.0
             if self.particles[i].kind == FLUID:
-                g = self.grad_coeff * self.solver.grid.neighbour_sum(lists, self.particles, i, self._gradient_term,
-                                                                     ti.math.mat2(0.0))
+                g = self.grad_coeff * self.solver.grid.neighbour_sum_without_dummies(
+                    lists, self.particles, i, self._gradient_term, ti.math.mat2(0.0))
                 s = 0.5 * (g + g.transpose())
                 nu_t = self.length2 * ti.sqrt(2.0 * (s * s).sum())
                 self.nu_t[i] = nu_t

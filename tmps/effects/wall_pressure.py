@@ -54,7 +54,8 @@ class ExtrapolatedWallPressureRuntime(EffectRuntime):
     def _extrapolate(self, lists: ti.template()):
         for i in range(self.solver.state.n_live[None]):
             if self.particles[i].kind == WALL:  # reads water particles' pressure only: no race
-                s = self.solver.grid.neighbour_sum(lists, self.particles, i, self._term, ti.math.vec3(0.0))
+                s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._term,
+                                                                   ti.math.vec3(0.0))
                 p = 0.0
                 if s[2] > 0.0:
                     p = ti.max((s[0] + self.rho0 * s[1]) / s[2], 0.0)

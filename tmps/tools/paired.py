@@ -10,7 +10,7 @@ they take turns for ``--chunks`` chunks of ``--steps`` steps each, so that both 
 moments of the machine. Printed: each code's ns per fluid particle-step (wall time and process
 time, minimum and median over the chunks), the median of the chunk-by-chunk ratios (this tree over
 the commit) and whether the two states (positions, velocities, pressure, number density, kinds)
-are the same at the end. The dam break takes the study's c dt / l0 = 0.3; other scenes their own dt.
+are the same at the end, and if not, the largest differences of position and velocity. The dam break takes the study's c dt / l0 = 0.3; other scenes their own dt.
 The two trees share this tree's packaged data (``tmps/data``).
 """
 import argparse
@@ -116,6 +116,10 @@ def compare(solvers: dict, args, l0: float) -> None:
     same = len(a["id"]) == len(b["id"]) and all(
         np.array_equal(a[k][np.argsort(a["id"])], b[k][np.argsort(b["id"])]) for k in ("x", "v", "p", "n", "kind"))
     print(f"same state after {solvers['base'].steps} steps: {'yes' if same else 'no'}")
+    if not same and len(a["id"]) == len(b["id"]):  # a change of summation order: by how much, after these steps
+        ia, ib = np.argsort(a["id"]), np.argsort(b["id"])
+        print("largest differences: " + ", ".join(f"{k} {np.abs(a[k][ia] - b[k][ib]).max():.3g} {unit}"
+                                                   for k, unit in (("x", "m"), ("v", "m/s"))))
 
 
 if __name__ == "__main__":

@@ -128,7 +128,15 @@ def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
     """Weir-equation start and PI steps, then a new target as a regime map sets it: at l0 = 10 mm
     the crest froze 10.0 s after the start for 10.92 cm (the integral rule of commit 67f43c5 took
     22.1 s) and 12.1 s after the step to 13.87 cm (20.1 s when the step came 1 s earlier: the pool
-    answers a move more slowly than the controller's half interval, and overshot once by 4.7 mm)."""
+    answers a move more slowly than the controller's half interval, and overshot once by 4.7 mm).
+    The freeze waits for two intervals within 1 mm of the target (or three alternating within
+    2 mm), and at l0 = 10 mm the station's depth wanders by millimetres, so the time it takes is
+    drawn by round-off: under
+    four summation orders of one step (the lists summed forwards and backwards, each list's dummies
+    among its other neighbours or after them) the crest froze after 10.0, 10.0, 22.1 and 10.0 s
+    for 10.92 cm and 14.1, 16.1, 20.0 and 18.1 s for 13.87 cm, the largest departure after the
+    start 1.2-6.3 mm. Held: settled by the tolerance within 25 s, before control_max_time (30 s)
+    would freeze it, and no departure of 7 mm."""
     targets = (0.1092, 0.1387)
     done = run_cli(SCENES / "undular.py", "--set", "l0=0.01", "--set", f"h_out={targets[0]}", "--set",
                    f"h_out_levels={targets[1]}", "--set", "h_init=none", "--set", "average_time=2", "--t-end", "50",
@@ -138,16 +146,16 @@ def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
     probes = json.loads((tmp_path / "summary.json").read_text())["probes"]
     assert probes["phase_reached"] == "averaged" and len(probes["levels"]) == 2
     control = np.genfromtxt(tmp_path / "control.csv", delimiter=",", names=True)
-    for level, target, settle in zip(probes["levels"], targets, (12.0, 25.0)):
+    for level, target in zip(probes["levels"], targets):
         assert level["h_out_target_m"] == target
-        assert level["controller_settled"] and level["t_crest_frozen_s"] - level["t_start_s"] <= settle
+        assert level["controller_settled"] and level["t_crest_frozen_s"] - level["t_start_s"] <= 25.0
         # held through the observation, to within 0.4 l0: at l0 = 10 mm the surface is the top of
         # particles 1 cm across (measured: 2.1 and 2.9 mm below the targets over 2 s)
         assert abs(level["h_out_m"] - target) <= 0.004
         mine = control[control["target_m"] == target]
         assert abs(mine["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
         assert abs(mine["station_depth_m"][0] - target) <= 0.010  # the weir equation's start
-        assert np.abs(mine["station_depth_m"][1:] - target).max() <= 0.006  # no swing of a centimetre
+        assert np.abs(mine["station_depth_m"][1:] - target).max() <= 0.007  # no swing of a centimetre
         assert level["regime"]["windows"] == 2 and level["regime"]["verdict"] in regime.VERDICTS
     rows = np.genfromtxt(tmp_path / "levels.csv", delimiter=",", names=True, dtype=None, encoding=None)
     assert len(rows) == 2 and (tmp_path / "level_01_figure.png").exists()

@@ -11,7 +11,10 @@ the flume's probes, the video or ParaView snapshots on (the variant's time less 
 Each measurement is a fresh process that steps ``warmup`` steps (kernels compile), then times
 ``steps`` steps; the variants take turns for ``rounds`` rounds, so that the machine's drift spreads
 over all of them, and the medians are compared. A busy machine only ever slows a round, so the
-table also compares each variant's fastest round with the reference's.
+table also compares each variant's fastest round with the reference's. A variant whose run blows up
+after at least half of its timed steps (the second free-surface test does in this flume, within
+0.2-0.3 s of its start) is timed over the steps before the blow-up check that stopped it, and the
+table says so; any other stop is an error.
 """
 import argparse
 from dataclasses import dataclass, replace
@@ -94,6 +97,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
 def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cpu", log=print) -> dict:
     """Rounds of fresh processes, one per variant; returns per-variant medians and the costs."""
     times = {v.name: [] for v in VARIANTS}
+    blow_ups = {v.name: [] for v in VARIANTS}  # the step each round's blow-up was found at
     fluid = {}
     for r in range(rounds):
         for v in VARIANTS:
@@ -103,8 +107,12 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
             if done.returncode != 0:
                 raise RuntimeError(f"effect cost variant {v.name!r} failed:\n{done.stderr[-2000:]}")
             row = json.loads(done.stdout.strip().splitlines()[-1])
-            if not row["status"].startswith("finished") or row["steps"] < steps:
+            complete = row["status"].startswith("finished") and row["steps"] >= steps
+            blew_up = row["status"].startswith("stopped: blow-up") and row["steps"] >= steps // 2
+            if not (complete or blew_up):
                 raise RuntimeError(f"effect cost variant {v.name!r} did not step through: {row}")
+            if blew_up:
+                blow_ups[v.name].append(warmup + row["steps"])
             times[v.name].append(row["s_per_step"])
             fluid[v.name] = row["fluid"]
             log(f"  effect costs round {r + 1}/{rounds}: {v.name:18s} {1e3 * row['s_per_step']:.3f} ms per step")
@@ -118,7 +126,8 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
         costs.append({"effect": v.effect, "variant": v.name, "ms_per_step_variant": 1e3 * median[v.name],
                       "ms_per_step_reference": 1e3 * ref, "cost_ms_per_step": 1e3 * cost,
                       "cost_fraction_of_reference": cost / ref,
-                      "cost_fraction_fastest_rounds": cost_fastest / ref_fastest, "runs": times[v.name]})
+                      "cost_fraction_fastest_rounds": cost_fastest / ref_fastest, "runs": times[v.name],
+                      "blew_up_at_steps": blow_ups[v.name]})
     return {"scene": "plunging.py", "l0": l0, "steps_timed": steps, "warmup_steps": warmup, "rounds": rounds,
             "fluid_particles": fluid[REFERENCE.name], "reference_ms_per_step": 1e3 * ref,
             "reference_runs": times[REFERENCE.name], "costs": costs}
@@ -138,7 +147,11 @@ def table(result: dict) -> str:
             (c["ms_per_step_variant"], c["ms_per_step_reference"])
         how = "switched off" if v.sign < 0 else "switched on"
         fastest = c.get("cost_fraction_fastest_rounds")
-        lines.append(f"| {c['effect']} | {how} | {on:.3f} | {off:.3f} | {c['cost_ms_per_step']:+.3f} | "
+        blown = c.get("blew_up_at_steps")
+        effect = c["effect"] if not blown else (
+            f"{c['effect']} (blew up at step {', '.join(map(str, blown))} in {len(blown)} of {result['rounds']} "
+            f"rounds: timed over the steps before)")
+        lines.append(f"| {effect} | {how} | {on:.3f} | {off:.3f} | {c['cost_ms_per_step']:+.3f} | "
                      f"{100 * c['cost_fraction_of_reference']:+.1f}% | "
                      f"{'—' if fastest is None else f'{100 * fastest:+.1f}%'} |")
     return "\n".join(lines)

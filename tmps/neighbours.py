@@ -283,17 +283,14 @@ class NeighbourGrid:
         lists.start[n] = total
         for i in range(n):
             m = lists.start[i]
-            for k in range(lists.count[i]):
-                j = lists.rows[i, k]
-                if particles[j].kind != DUMMY:
-                    lists.index[m] = j
-                    m += 1
-            lists.dummies_from[i] = m
-            for k in range(lists.count[i]):
-                j = lists.rows[i, k]
-                if particles[j].kind == DUMMY:
-                    lists.index[m] = j
-                    m += 1
+            for part in ti.static(range(2)):  # 0: the neighbours that are not DUMMY, 1: the DUMMY ones
+                if ti.static(part == 1):
+                    lists.dummies_from[i] = m
+                for k in range(lists.count[i]):
+                    j = lists.rows[i, k]
+                    if ti.select(particles[j].kind == DUMMY, 1, 0) == part:
+                        lists.index[m] = j
+                        m += 1
 
     def pack(self, state) -> None:
         """Pack the rows end to end (``start``, ``index``, ``dummies_from``) for ``state``'s live particles."""

@@ -113,11 +113,10 @@ def compare(solvers: dict, args, l0: float) -> None:
         ratios = [new / old for old, new in zip(times["base"], times["this tree"])]
         print(f"this tree / base, {label} time: median of the chunk ratios {statistics.median(ratios):.3f}")
     a, b = (s.state.snapshot() for s in solvers.values())
-    same = len(a["id"]) == len(b["id"]) and all(
-        np.array_equal(a[k][np.argsort(a["id"])], b[k][np.argsort(b["id"])]) for k in ("x", "v", "p", "n", "kind"))
+    ia, ib = np.argsort(a["id"]), np.argsort(b["id"])  # the particles by id
+    same = len(a["id"]) == len(b["id"]) and all(np.array_equal(a[k][ia], b[k][ib]) for k in ("x", "v", "p", "n", "kind"))
     print(f"same state after {solvers['base'].steps} steps: {'yes' if same else 'no'}")
     if not same and len(a["id"]) == len(b["id"]):  # a change of summation order: by how much, after these steps
-        ia, ib = np.argsort(a["id"]), np.argsort(b["id"])
         print("largest differences: " + ", ".join(f"{k} {np.abs(a[k][ia] - b[k][ib]).max():.3g} {unit}"
                                                    for k, unit in (("x", "m"), ("v", "m/s"))))
 

@@ -9,7 +9,7 @@ import numpy as np
 from tmps.errors import require
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
-from tmps.gauges import Gauges, flat_bed
+from tmps.flume.gauges import Gauges, flat_bed
 from tmps.probes import PressureProfile
 from tmps.scene import Physics, Scene, SceneParams
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tmps.effects import Inflow
-from tmps import regime
+from tmps.flume import regime
 from tmps.kinds import Kind
 from tmps.scene import load_scene
 from tmps.solver import Solver
@@ -124,9 +124,10 @@ def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_p
     assert probes["regime"]["verdict"] in regime.STATES
 
 
+@pytest.mark.slow  # two tailwater levels at l0 = 10 mm: minutes
 def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
     """Weir-equation start and PI steps, then a new target as a regime map sets it: at l0 = 10 mm
-    the crest froze 10.0 s after the start for 10.92 cm (the integral rule of commit 67f43c5 took
+    the crest froze 10.0 s after the start for 10.92 cm (the "integral" rule took
     22.1 s) and 12.1 s after the step to 13.87 cm (20.1 s when the step came 1 s earlier: the pool
     answers a move more slowly than the controller's half interval, and overshot once by 4.7 mm).
     The freeze waits for two intervals within 1 mm of the target (or three alternating within

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tmps import regime as h
+from tmps.flume import regime as h
 
 P = SimpleNamespace(v_in=0.8, station_x=1.0, g=9.81)
 Q = 0.04  # the paper's 400 cm^2/s

@@ -26,7 +26,7 @@ import sys
 
 import numpy as np
 
-from tmps import regime
+from tmps.flume import regime
 from tmps.errors import InputError
 from tmps.output.files import save_figure, write_records, write_text
 from tmps.scene import load_scene

@@ -1,8 +1,8 @@
-"""Hydraulic measurement and control of a flume run, in three parts that ``FlumeMonitor`` (a probe,
-see probes.py) wires together: ``FlumeMeasurements`` measures each snapshot (surface, velocity
-field, section discharges, station depth, outflow); ``TailwaterController`` (tailwater.py) turns
-station depths into crest heights and ``WeirPlate`` rebuilds the plate there; the regime verdict
-(regime.py) is a post-process of the measured windows, done when the run finishes.
+"""The flume's probe: ``FlumeMonitor`` wires together the measurements of each snapshot
+(measurements.py: surface, velocity field, section discharges, station depth, outflow), the
+tailwater control (tailwater.py: ``TailwaterController`` turns station depths into crest heights and
+``WeirPlate`` rebuilds the plate there) and the regime verdict (regime.py), a post-process of the
+measured windows, done when the run finishes.
 
 The monitor runs through phases, once per target tailwater depth (``h_out``, then each of
 ``h_out_levels`` in turn, as a regime map steps its levels in one continuous run):
@@ -20,166 +20,32 @@ marked as not steady in the figure and the summary (``"steady": false``).
 """
 from collections import deque
 from dataclasses import dataclass, field, replace
-import math
 from pathlib import Path
+import typing
 
 import numpy as np
 
-from tmps import regime
-from tmps.kinds import Kind
+from tmps.flume import regime
+from tmps.flume.figure import flume_figure
+from tmps.flume.measurements import FlumeMeasurements, Sample, Window
+from tmps.flume.tailwater import TailwaterController, WeirPlate
 from tmps.output.files import write_csv, write_npz
-from tmps.probes import BODY_N_RATIO, Probe
-from tmps.regime import BIN
+from tmps.probes import Probe
 from tmps.simulation import StopSimulation
-from tmps.tailwater import TailwaterController
 
 ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
 
 
-class Window:
-    """Sums over a window of samples of the time-averaged surface, velocity field, section
-    discharges and station depth, with the outlet's count at the window's ends."""
+class SeriesRow(typing.NamedTuple):
+    """One sample's row of discharge.csv."""
 
-    def __init__(self, n_bins, origin, shape, sections, t0, removed0):
-        self.origin = origin  # the velocity grid's lower left corner
-        self.eta_sum, self.eta_hits = np.zeros(n_bins), np.zeros(n_bins)
-        self.u_sum, self.v_sum, self.hits = np.zeros(shape), np.zeros(shape), np.zeros(shape)
-        self.section_sums = dict.fromkeys(sections, 0.0)
-        self.station_sum, self.samples = 0.0, 0
-        self.t0 = self.t1 = t0
-        self.removed0 = self.removed1 = removed0
-
-    def add(self, eta, xy, v, q, h_station, t, removed):
-        """One sample: ``xy``, ``v`` of the fluid."""
-        seen = np.isfinite(eta)
-        self.eta_sum[seen] += eta[seen]
-        self.eta_hits[seen] += 1
-        i = np.floor((xy[:, 0] - self.origin[0]) / BIN).astype(int)
-        j = np.floor((xy[:, 1] - self.origin[1]) / BIN).astype(int)
-        ok = (i >= 0) & (i < self.u_sum.shape[0]) & (j >= 0) & (j < self.u_sum.shape[1])
-        np.add.at(self.u_sum, (i[ok], j[ok]), v[ok, 0])
-        np.add.at(self.v_sum, (i[ok], j[ok]), v[ok, 1])
-        np.add.at(self.hits, (i[ok], j[ok]), 1)
-        for name, value in q.items():
-            self.section_sums[name] += value
-        self.station_sum += h_station
-        self.samples += 1
-        self.t1, self.removed1 = t, removed
-
-    @classmethod
-    def joined(cls, windows):
-        """One window over consecutive windows."""
-        first = windows[0]
-        out = cls(len(first.eta_sum), first.origin, first.u_sum.shape, first.section_sums, first.t0, first.removed0)
-        for w in windows:
-            for name in ("eta_sum", "eta_hits", "u_sum", "v_sum", "hits", "station_sum", "samples"):
-                setattr(out, name, getattr(out, name) + getattr(w, name))
-            for key, value in w.section_sums.items():
-                out.section_sums[key] += value
-        out.t1, out.removed1 = windows[-1].t1, windows[-1].removed1
-        return out
-
-
-
-
-class FlumeMeasurements:
-    """What a flume run measures on each snapshot: the surface per profile bin (the top of the
-    highest water-body particle), the station depth, section discharges and the fluid's velocities
-    for the velocity grid; and the outlet's count over time."""
-
-    def __init__(self, p, physics, inflow, geometry):
-        self.p, self.geometry, self.l0 = p, geometry, p.l0
-        self.n0 = physics.n0
-        self.edges = np.arange(inflow.x_end, p.weir_x + 1e-9, BIN)
-        self.gx = np.arange(-0.1, p.weir_x + 1e-9, BIN)
-        self.gy = np.arange(0.0, p.wall_height + 1e-9, BIN)
-        self.sections = {"inlet": inflow.x_end + 2 * p.re_over_l0 * p.l0, "below_step": 0.6 * p.station_x,
-                         "station": p.station_x}
-        self.outflow_log = []  # (t, particles removed through the outlet so far)
-
-    def surface(self, x, y, body):
-        """Surface elevation per profile bin: the top of the highest water-body particle (NaN: dry)."""
-        b = np.floor((x[body] - self.edges[0]) / BIN).astype(int)
-        ok = (b >= 0) & (b < len(self.edges) - 1)
-        eta = np.full(len(self.edges) - 1, -np.inf)
-        np.maximum.at(eta, b[ok], y[body][ok] + 0.5 * self.l0)
-        eta[~np.isfinite(eta)] = np.nan
-        return eta
-
-    def depth_at(self, eta, x_station):
-        level = regime.surface_at(0.5 * (self.edges[1:] + self.edges[:-1]), eta, x_station)
-        return level - float(self.geometry.bed_at(self.p, x_station)) if math.isfinite(level) else 0.0
-
-    def section_discharge(self, x, u, water, x_section):
-        """Unit-width discharge through x_section: sum of u l0^2 over a window 3 l0 wide, divided by it."""
-        half = 1.5 * self.l0
-        inside = water & (np.abs(x - x_section) < half)
-        return float(u[inside].sum()) * self.l0**2 / (2 * half)
-
-    def measure(self, snap, t, removed):
-        """One snapshot's sample for Window.add: (eta, fluid xy, fluid v, section q, station depth, t, removed)."""
-        x, y = snap["x"][:, 0].astype(float), snap["x"][:, 1].astype(float)
-        u = snap["v"][:, 0].astype(float)
-        kind = snap["kind"]
-        water = (kind == Kind.FLUID) | (kind == Kind.INFLOW)
-        body = (kind == Kind.FLUID) & (snap["n"] >= BODY_N_RATIO * self.n0)
-        eta = self.surface(x, y, body)
-        self.outflow_log.append((t, removed))
-        q = {name: self.section_discharge(x, u, water, xs) for name, xs in self.sections.items()}
-        fluid = kind == Kind.FLUID
-        return (eta, snap["x"][fluid].astype(float), snap["v"][fluid].astype(float), q,
-                self.depth_at(eta, self.p.station_x), t, removed)
-
-    def new_window(self, t, removed) -> Window:
-        return Window(len(self.edges) - 1, (self.gx[0], self.gy[0]), (len(self.gx) - 1, len(self.gy) - 1),
-                      self.sections, t, removed)
-
-    def q_out_over(self, t0, t1) -> float:
-        times = np.array([a for a, _ in self.outflow_log])
-        counts = np.array([b for _, b in self.outflow_log])
-        c0, c1 = np.interp(t0, times, counts), np.interp(t1, times, counts)
-        return (c1 - c0) * self.l0**2 / max(t1 - t0, 1e-12)
-
-    def averaged(self, window: Window):
-        """Profile bin centres, mean surface, and the mean u, v on the velocity grid (NaN: dry)."""
-        centres = 0.5 * (self.edges[1:] + self.edges[:-1])
-        eta = np.where(window.eta_hits > 0, window.eta_sum / np.maximum(window.eta_hits, 1), np.nan)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.where(window.hits > 0, window.u_sum / window.hits, np.nan)
-            v = np.where(window.hits > 0, window.v_sum / window.hits, np.nan)
-        # a cell counts as wet when it held, on average, a quarter of the particles it holds when full
-        per_cell = (BIN / self.l0) ** 2
-        wet = window.hits >= 0.25 * per_cell * window.samples
-        return centres, eta, np.where(wet, u, np.nan), np.where(wet, v, np.nan)
-
-    @property
-    def cell_centres(self):
-        return 0.5 * (self.gx[1:] + self.gx[:-1]), 0.5 * (self.gy[1:] + self.gy[:-1])
-
-    def regime_of(self, window: Window, q: float) -> dict:
-        x, eta, u, _ = self.averaged(window)
-        xc, yc = self.cell_centres
-        return regime.classify(self.p, q, x, eta, xc, yc, u)
-
-
-class WeirPlate:
-    """The weir plate's particles, rebuilt with a new crest; fluid in the way is removed (counted in
-    ``displaced``, apart from the outflow)."""
-
-    def __init__(self, crest, plate_ids, plate_builder, weir_box):
-        self.crest, self.plate_ids, self.plate_builder, self.weir_box = crest, plate_ids, plate_builder, weir_box
-        self.displaced = 0
-
-    def move(self, sim, crest) -> None:
-        solver = sim.solver
-        moved = replace(self.weir_box, y1=crest)
-        sim.solids = [moved if box == self.weir_box else box for box in sim.solids]
-        self.weir_box = moved
-        solver.remove_walls(self.plate_ids)
-        plate = self.plate_builder(crest)
-        self.displaced += solver.remove_fluid_near(plate.positions, 0.75 * solver.physics.l0)
-        self.plate_ids = solver.append(plate.positions, plate.velocities, plate.kinds)
-        self.crest = crest
+    t: float  # [s]
+    phase: str
+    station_depth: float  # [m]
+    q_inlet: float  # [m^2/s]
+    q_below_step: float
+    q_station: float
+    crest: float  # [m]
 
 
 @dataclass
@@ -219,7 +85,7 @@ class FlumeMonitor(Probe):
         if self.controller is None:
             self.levels[0].t_frozen = 0.0
         self.next_steady_check = 0.0
-        self.series = []  # (t, phase, station depth, q sections ..., crest)
+        self.series = []  # SeriesRow per sample
         self.recent = deque(maxlen=ROLLING_BLOCKS)  # the run's last average_time, for a run that ends unsteady
 
     @property
@@ -234,12 +100,12 @@ class FlumeMonitor(Probe):
     def sample(self, sim, snap):
         solver, t = sim.solver, sim.solver.time
         sample = self.meter.measure(snap, t, self.outflow_removed(solver))
-        q, h_station = sample[3], sample[4]
-        self.series.append((t, self.phase, h_station, q["inlet"], q["below_step"], q["station"], self.weir.crest))
+        self.series.append(SeriesRow(t, self.phase, sample.station_depth, sample.q["inlet"], sample.q["below_step"],
+                                     sample.q["station"], self.weir.crest))
         self.add_to_recent(sample)
         level = self.level
         if self.phase == "spin-up":
-            crest = self.controller.add(t, h_station)
+            crest = self.controller.add(t, sample.station_depth)
             if crest is not None:
                 self.weir.move(sim, crest)
             if self.controller.frozen:
@@ -249,11 +115,11 @@ class FlumeMonitor(Probe):
             if t >= self.next_steady_check:
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
-                    self.phase, level.t_steady, level.removed_at_steady = "averaging", t, sample[6]
+                    self.phase, level.t_steady, level.removed_at_steady = "averaging", t, sample.removed
         elif self.phase == "averaging":
             if not level.short or t - level.short[-1].t0 >= regime.WINDOW:
-                level.short.append(self.meter.new_window(t, sample[6]))
-            level.short[-1].add(*sample)
+                level.short.append(self.meter.new_window(t, sample.removed))
+            level.short[-1].add(sample)
             if t - level.t_steady >= self.p.average_time:
                 self.end_level(sim, t)
 
@@ -274,14 +140,14 @@ class FlumeMonitor(Probe):
         q = self.meter.q_out_over(t - window, t)
         return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance
 
-    def add_to_recent(self, sample) -> None:
+    def add_to_recent(self, sample: Sample) -> None:
         """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
-        t, removed = sample[5], sample[6]
+        t, removed = sample.t, sample.removed
         block = self.p.average_time / ROLLING_BLOCKS
         if not self.recent or t - self.recent[-1].t0 >= block:
             self.recent.append(self.meter.new_window(self.recent[-1].t1 if self.recent else t,
                                                      self.recent[-1].removed1 if self.recent else removed))
-        self.recent[-1].add(*sample)
+        self.recent[-1].add(sample)
 
     # ---- results: the measured windows post-processed ----
 
@@ -311,8 +177,8 @@ class FlumeMonitor(Probe):
                   [(f"{a:.3f}", f"{b:.5f}", f"{c:.5f}", f"{d:.5f}", f"{e:.5f}") for a, b, c, d, e in log])
         write_csv(out_dir / "discharge.csv",
                   ["t_s", "phase", "station_depth_m", "q_inlet_m2s", "q_below_step_m2s", "q_station_m2s", "crest_m"],
-                  [(f"{r[0]:.3f}", r[1], f"{r[2]:.5f}", f"{r[3]:.5f}", f"{r[4]:.5f}", f"{r[5]:.5f}", f"{r[6]:.5f}")
-                   for r in self.series])
+                  [(f"{r.t:.3f}", r.phase, f"{r.station_depth:.5f}", f"{r.q_inlet:.5f}", f"{r.q_below_step:.5f}",
+                    f"{r.q_station:.5f}", f"{r.crest:.5f}") for r in self.series])
         out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.weir.crest,
                "controller": "target depth" if self.controller is not None else "fixed weir",
                "h_out_target_m": level.target, "controller_settled": level.settled,
@@ -355,8 +221,6 @@ class FlumeMonitor(Probe):
             "h_out_m": window.station_sum / window.samples, "station_x_m": p.station_x,
             "regime": verdict,
         })
-        from tmps.figures import flume_figure
-
         title = verdict["verdict"] if steady else (f"NOT STEADY (the run's last {t_avg:.2g} s, phase {self.phase}): "
                                                    f"{verdict['verdict']}")
         flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.weir.crest, title=title)
@@ -364,8 +228,6 @@ class FlumeMonitor(Probe):
 
     def write_levels(self, out_dir: Path, rows: list, observations: list) -> None:
         """levels.csv (one row per observed level) and a figure of each level's averaged field."""
-        from tmps.figures import flume_figure
-
         states = regime.STATES
         write_csv(out_dir / "levels.csv",
                   ["target_m", "h_out_m", "crest_m", "t_start_s", "t_frozen_s", "average_from_s", "verdict",

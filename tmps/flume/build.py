@@ -15,10 +15,10 @@ import numpy as np
 
 from tmps.effects import Inflow, Outflow
 from tmps.errors import require
-from tmps.gauges import Gauges
+from tmps.flume.gauges import Gauges
+from tmps.flume.monitor import FlumeMonitor
+from tmps.flume.tailwater import crest_for
 from tmps.geometry import Box, ParticleSet, lattice_particles
-from tmps.hydraulics import FlumeMonitor
-from tmps.tailwater import crest_for
 from tmps.kinds import Kind
 from tmps.scene import Physics, Scene, SceneParams
 

@@ -1,4 +1,4 @@
-"""The flow regime below the drop, a post-process of what a flume run measured (tmps.hydraulics).
+"""The flow regime below the drop, a post-process of what a flume run measured (tmps.flume.monitor).
 
 ``classify`` names the state of one time-averaged field (a whole averaging window, or one short
 window of it); ``verdict_over_windows`` names the run from the states of its short windows.

@@ -1,4 +1,5 @@
-"""The tailwater controller: it moves the weir crest until the depth at the station holds a target.
+"""The tailwater control: ``TailwaterController`` moves the weir crest until the depth at the
+station holds a target, and ``WeirPlate`` rebuilds the plate at the new crest.
 
 With ``controller = "pi"`` the crest starts where the weir equation puts it (``crest_for``), and
 every ``control_interval`` it moves by a PI step on the depth error e (averaged over the second
@@ -11,6 +12,7 @@ intervals, or has alternated in sign for three within HUNTING_BAND tolerances (t
 to within the waves' scatter), or ``control_max_time`` after the target was set. A new target (``retarget``, as a regime map steps its levels) starts it again from
 the weir equation's crest for that target.
 """
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -103,3 +105,23 @@ class TailwaterController:
             return None
         self.crest = crest
         return crest
+
+
+class WeirPlate:
+    """The weir plate's particles, rebuilt with a new crest; fluid in the way is removed (counted in
+    ``displaced``, apart from the outflow)."""
+
+    def __init__(self, crest, plate_ids, plate_builder, weir_box):
+        self.crest, self.plate_ids, self.plate_builder, self.weir_box = crest, plate_ids, plate_builder, weir_box
+        self.displaced = 0
+
+    def move(self, sim, crest) -> None:
+        solver = sim.solver
+        moved = replace(self.weir_box, y1=crest)
+        sim.solids = [moved if box == self.weir_box else box for box in sim.solids]
+        self.weir_box = moved
+        solver.remove_walls(self.plate_ids)
+        plate = self.plate_builder(crest)
+        self.displaced += solver.remove_fluid_near(plate.positions, 0.75 * solver.physics.l0)
+        self.plate_ids = solver.append(plate.positions, plate.velocities, plate.kinds)
+        self.crest = crest

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tmps.flume.regime import BIN
 from tmps.kinds import Kind
 from tmps.output.files import save_figure, write_csv
 from tmps.probes import BODY_N_RATIO, Probe
-from tmps.regime import BIN
 
 GAUGE_HALF_WIDTH = 0.5 * BIN  # [m]: half of the flume's profile bin
 

@@ -65,7 +65,7 @@ class Diagnostics:
             details = {"step": solver.steps, "time_s": solver.time, "reason": reason, "particle_id": pid,
                        "particle_kind": Kind(int(snap["kind"][k])).name, "x_m": float(px), "y_m": float(py),
                        "speed_m_per_s": speed, "particles_affected": int(len(where)),
-                       "last_good_step": None if self.last_good is None else int(self.last_good["scalars"][1])}
+                       "last_good_step": None if self.last_good is None else int(self.last_good.counters["steps"])}
             raise StopSimulation(f"blow-up at step {solver.steps} (t = {solver.time:.5f} s): {reason}; particle "
                                  f"{pid} at x = {px:.4g} m, y = {py:.4g} m, |u| = {speed:.3g} m/s"
                                  f" ({len(where)} particles)", details)
@@ -75,7 +75,7 @@ class Diagnostics:
             ratio = snap["n"][fluid] / solver.n0
             self.min_n_ratio = min(self.min_n_ratio, float(ratio.min()))
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))
-        self.last_good = solver.export_state(particles=snap)
+        self.last_good = solver.give_state(particles=snap)
 
     def finish(self, sim) -> dict:
         ph = self.physics

@@ -120,7 +120,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
     if on_finish is not None:
         run.sim.add("on finish", None, Finish(on_finish))
     if restored:
-        run.solver.import_state(restored[0])
+        run.solver.take_state(restored[0])
         run.sim.restore_schedules(restored[1]["schedules"])
         run.sim.solids = restored[1]["solids"]
     try:

@@ -5,6 +5,7 @@ One step, as ``step`` reads:
   2. at r*: number density n* (10); pressure P (9); the effects' hooks after it (smoothing)
   3. <grad P> (3)
   4. u^{n+1} = u* - dt / rho0 <grad P>,  r^{n+1} = r* + dt (u^{n+1} - u*)
+Continuity (1) holds through (9) and (10): a particle's pressure rises with its number density.
 
 Every neighbour sum runs over the neighbour lists (neighbours.py), which are rebuilt only when a
 particle has moved more than half their skin since the last build, when particles were added, or
@@ -24,8 +25,10 @@ Particle ledger (water = FLUID and INFLOW particles): created = present + remove
 exactly, at every step. A removed particle's slot is VACANT and parked far away (``vacate``) until
 the next build drops it, so the lists need no rebuild when water leaves.
 """
+from dataclasses import dataclass
 import math
 from types import SimpleNamespace
+import typing
 
 import numpy as np
 import taichi as ti
@@ -50,6 +53,16 @@ FLUID, WALL, DUMMY, INFLOW, VACANT = (int(k) for k in (Kind.FLUID, Kind.WALL, Ki
 
 class CapacityError(RuntimeError):
     """More particles than the solver's fixed capacity."""
+
+
+@dataclass
+class SolverState:
+    """A solver's whole state as numpy arrays and numbers (``Solver.give_state``, ``take_state``)."""
+
+    particles: dict  # name -> array over the live slots (x, v, p, n, kind, id)
+    lists: typing.Optional[dict]  # the neighbour lists (x_ref, count, index), or None: rebuilt on resume
+    counters: dict  # name -> number: time, steps, the ledger's counts, the largest move, dt
+    effects: dict  # effect name -> its runtime's export_state()
 
 
 @ti.data_oriented
@@ -325,42 +338,59 @@ class Solver:
         return self._finish_step(lists, fits)
 
     def step(self) -> None:
+        """One E-MPS step, the paper's algorithm in four stages (the effects' hooks at their points).
+        Where no effect acts on the host inside the step, ``_step_in_one_launch`` runs the same
+        stages in one kernel launch instead (an optimisation: tests/test_whole_step.py shows that it
+        gives the same state, bit for bit)."""
         st = self.stages
         if not self.lists_hold():
             st.rebuild()  # lists for the Laplacian at r^n
         for hook in st.before_predict:
             hook()
-        if self.at_once and not any(due() for due in self.after_predict_due):
-            # eqs. (4), (2), (10), (9), (3) in one launch; it stops after the prediction if the lists broke at r*
-            self._move = st.whole_step(self.grid.lists)
-            if self._move == math.inf:  # the lists broke at r*: built again there, and the step finished, in one more launch
-                self._move = st.rebuild_and_finish(self.grid.lists)
-                if self._move != math.inf:
-                    self.grid.builds += 1
-                    self.rebuilt_at_once += 1
-                    self._end_step()
-                    return
-                # a list outgrew the lists: the staged path below grows them and builds them again
-            else:
-                self.whole_steps += 1
+        if self.one_launch_due():
+            if self._step_in_one_launch():
                 self._end_step()
                 return
+            # it ran stage 1 and stopped at r*, where a list outgrew the lists: stages 2 to 4 follow here
         else:
-            self._move = st.predict(self.grid.lists)  # eqs. (4), (2): u*, r*; inflow moves, outflow removes
-        for hook in st.after_predict:
-            hook()
+            # 1. u* = u^n + dt (nu <lap u> + g), r* = r^n + dt u*: eqs. (4), (2); inflow moves, outflow removes
+            self._move = st.predict(self.grid.lists)
+            for hook in st.after_predict:
+                hook()
+        # 2. at r*: the lists, the effects acting there, number density n* (10) and pressure P (9)
         if not self.lists_hold():
-            st.rebuild()  # lists at r*
+            st.rebuild()
         for hook in st.at_rstar:
             if hook():  # it moved particles
                 self._move = self.grid.largest_move(self.state)
                 if not self.lists_hold():
                     st.rebuild()
-        st.density_and_pressure(self.grid.lists)  # eqs. (10), (9): n*, P
+        st.density_and_pressure(self.grid.lists)
         for hook in st.after_pressure:
             hook()
-        self._move = st.correct(self.grid.lists)  # eq. (3): grad P; u^{n+1}, r^{n+1}
+        # 3. <grad P> (3); 4. u^{n+1} = u* - dt / rho0 <grad P>, r^{n+1} = r* + dt (u^{n+1} - u*)
+        self._move = st.correct(self.grid.lists)
         self._end_step()
+
+    def one_launch_due(self) -> bool:
+        """True if no effect acts on the host inside the coming step (none at r* or after the
+        pressure, none after the prediction in this step)."""
+        return self.at_once and not any(due() for due in self.after_predict_due)
+
+    def _step_in_one_launch(self) -> bool:
+        """Stages 1 to 4 in one launch (``_whole_step``); if the lists broke at r*, one more launch
+        builds them there and finishes the step (``_rebuild_and_finish``). Returns False if a list
+        outgrew the lists' width at r*: then stage 1 has run and the staged path grows the lists."""
+        self._move = self.stages.whole_step(self.grid.lists)
+        if self._move != math.inf:
+            self.whole_steps += 1
+            return True
+        self._move = self.stages.rebuild_and_finish(self.grid.lists)
+        if self._move == math.inf:
+            return False
+        self.grid.builds += 1
+        self.rebuilt_at_once += 1
+        return True
 
     def _end_step(self) -> None:
         if self.guard is None:
@@ -466,12 +496,9 @@ class Solver:
         return {"created": self.n_created, "removed": removed, "left_domain": left, "present": present,
                 "balanced": self.n_created == present + removed + left}
 
-    # ---- the whole state, for checkpoints ----
+    # ---- the whole state, given to and taken from a checkpoint (tmps/output/checkpoint.py) ----
 
-    SCALARS = ("time", "steps", "n_created", "next_id", "n_removed", "n_left", "n_nonfinite", "move", "dt",
-               "fluid_particle_steps")
-
-    def export_state(self, particles: dict = None) -> dict:
+    def give_state(self, particles: dict = None) -> SolverState:
         """Everything the next step depends on: the live particles in slot order (VACANT slots
         included), the neighbour lists with the positions they were built at (so that a resumed run
         sums over the same neighbours in the same order), the counters and the effects' state.
@@ -479,31 +506,29 @@ class Solver:
         exact = particles is None
         snap = self.state.snapshot(vacant=True) if exact else particles
         n = len(snap["kind"])
-        out = {f"particle_{name}": array for name, array in snap.items()}
+        lists = None
         if exact and self.lists_hold():
-            lists = self.grid.lists
-            out.update(list_x_ref=self.grid.x_ref.to_numpy()[:n], list_count=lists.count.to_numpy()[:n],
-                       list_index=lists.rows.to_numpy()[:n])
-        scalars = {"time": self.time, "steps": self.steps, "n_created": self.n_created, "next_id": self.next_id,
-                   "n_removed": int(self.n_removed[None]), "n_left": int(self.grid.n_left[None]),
-                   "n_nonfinite": int(self.grid.n_nonfinite[None]), "move": self._move if exact else np.inf,
-                   "dt": self.dt, "fluid_particle_steps": self.fluid_particle_steps}
-        out["scalars"] = np.array([scalars[k] for k in self.SCALARS], np.float64)
-        for rt in self.runtimes:
-            out.update({f"effect_{rt.name}_{key}": value for key, value in rt.export_state().items()})
-        return out
+            lists = {"x_ref": self.grid.x_ref.to_numpy()[:n], "count": self.grid.lists.count.to_numpy()[:n],
+                     "index": self.grid.lists.rows.to_numpy()[:n]}
+        counters = {"time": self.time, "steps": self.steps, "n_created": self.n_created, "next_id": self.next_id,
+                    "n_removed": int(self.n_removed[None]), "n_left": int(self.grid.n_left[None]),
+                    "n_nonfinite": int(self.grid.n_nonfinite[None]), "move": self._move if exact else np.inf,
+                    "dt": self.dt, "fluid_particle_steps": self.fluid_particle_steps}
+        return SolverState(particles=dict(snap), lists=lists, counters=counters,
+                           effects={rt.name: rt.export_state() for rt in self.runtimes})
 
-    def import_state(self, data: dict) -> None:
-        n = len(data["particle_kind"])
+    def take_state(self, state: SolverState) -> None:
+        """Continue from ``state`` (``give_state`` of a solver of the same scene)."""
+        n = len(state.particles["kind"])
         if n > self.state.capacity:
             raise CapacityError(f"the checkpoint holds {n} particles, more than the capacity {self.state.capacity}")
         full = self.state.particles.to_numpy()
         for name in full:
-            full[name][:n] = data[f"particle_{name}"]
+            full[name][:n] = state.particles[name]
             full[name][n:] = -1 if name == "kind" else 0
         self.state.particles.from_numpy(full)
         self.state.n_live[None] = n
-        s = dict(zip(self.SCALARS, data["scalars"]))
+        s = state.counters
         self._time, self._dt = float(s["time"]), float(s["dt"])
         self.dt_field[None] = self._dt
         self.steps, self.n_created, self.next_id = int(s["steps"]), int(s["n_created"]), int(s["next_id"])
@@ -511,14 +536,13 @@ class Solver:
             int(s["n_removed"]), int(s["n_left"]), int(s["n_nonfinite"]))
         self.fluid_steps.reset(s["fluid_particle_steps"])
         for rt in self.runtimes:
-            prefix = f"effect_{rt.name}_"
-            rt.import_state({k[len(prefix):]: v for k, v in data.items() if k.startswith(prefix)})
-        if "list_index" in data:
-            width = data["list_index"].shape[1]
+            rt.import_state(state.effects.get(rt.name, {}))
+        if state.lists is not None:
+            width = state.lists["index"].shape[1]
             if width != self.grid.lists.width:
                 self.grid.grow(width)
-            for field, values in ((self.grid.x_ref, data["list_x_ref"]), (self.grid.lists.count, data["list_count"]),
-                                  (self.grid.lists.rows, data["list_index"])):
+            for field, values in ((self.grid.x_ref, state.lists["x_ref"]), (self.grid.lists.count, state.lists["count"]),
+                                  (self.grid.lists.rows, state.lists["index"])):
                 whole = field.to_numpy()
                 whole[:n] = values
                 field.from_numpy(whole)

@@ -1,10 +1,14 @@
 """Checkpoints: the full state of a run in one ``.npz`` file, written atomically.
 
-A checkpoint holds the solver's state (``Solver.export_state``: particles in slot order, the
+A checkpoint holds the solver's state (``Solver.give_state``: particles in slot order, the
 neighbour lists and the positions they were built at, counters, the effects' state), the scene's
-name and parameters,
-the precision, and the pickled state of the run's callbacks (probe accumulators, schedules,
-diagnostics), so that a resumed run continues exactly where the first one stopped.
+name and parameters, the precision, and the pickled state of the run's callbacks (probe
+accumulators, schedules, diagnostics), so that a resumed run continues exactly where the first one
+stopped (``Solver.take_state``).
+
+The file's arrays: ``particle_<name>`` per particle field, ``list_x_ref``, ``list_count`` and
+``list_index`` (the neighbour lists, when they hold), ``scalars`` (the solver's counters in the
+order of COUNTERS), ``effect_<effect>_<key>`` per effect's state, and the meta data of REQUIRED.
 """
 import io
 import json
@@ -17,25 +21,52 @@ import numpy as np
 
 from tmps.errors import InputError
 from tmps.output.files import write_npz
+from tmps.solver import SolverState
 
 FORMAT = "tmps-checkpoint-2"
 REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "particle_x", "particle_v", "particle_p",
             "particle_n", "particle_kind", "particle_id")
+COUNTERS = ("time", "steps", "n_created", "next_id", "n_removed", "n_left", "n_nonfinite", "move", "dt",
+            "fluid_particle_steps")
+LISTS = ("x_ref", "count", "index")
 
 
-def save(path: Path, scene, precision: str, solver_state: dict, callbacks) -> None:
+def arrays_of(state: SolverState) -> dict:
+    """The file's arrays of a solver's state."""
+    out = {f"particle_{name}": array for name, array in state.particles.items()}
+    if state.lists is not None:
+        out.update({f"list_{key}": state.lists[key] for key in LISTS})
+    out["scalars"] = np.array([state.counters[k] for k in COUNTERS], np.float64)
+    for effect, values in state.effects.items():
+        out.update({f"effect_{effect}_{key}": value for key, value in values.items()})
+    return out
+
+
+def state_of(data: dict, effect_names) -> SolverState:
+    """The solver's state from the file's arrays (``arrays_of``'s inverse)."""
+    particles = {key[len("particle_"):]: value for key, value in data.items() if key.startswith("particle_")}
+    lists = {key: data[f"list_{key}"] for key in LISTS} if "list_index" in data else None
+    effects = {}
+    for name in effect_names:
+        prefix = f"effect_{name}_"
+        effects[name] = {key[len(prefix):]: value for key, value in data.items() if key.startswith(prefix)}
+    return SolverState(particles=particles, lists=lists, counters=dict(zip(COUNTERS, data["scalars"])), effects=effects)
+
+
+def save(path: Path, scene, precision: str, solver_state: SolverState, callbacks) -> None:
     """Write to a temporary file, then rename: an interrupted write never damages the last checkpoint."""
     path = Path(path)
     meta = {"format": np.array(FORMAT), "scene": np.array(scene.name),
             "params": np.array(json.dumps(asdict(scene.params), sort_keys=True)), "precision": np.array(precision),
             "callbacks": np.frombuffer(pickle.dumps(callbacks), np.uint8)}
-    write_npz(path, **meta, **solver_state)
+    write_npz(path, **meta, **arrays_of(solver_state))
 
 
 def load(path: Path, scene, precision: str):
     """Read and check a checkpoint against the scene and precision of this run.
 
-    Returns (solver_state, callbacks). A missing, damaged or mismatched file is an InputError."""
+    Returns (solver_state, callbacks): a SolverState for ``Solver.take_state`` and the callbacks'
+    state. A missing, damaged or mismatched file is an InputError."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"--resume {str(path)!r}: no such checkpoint file")
@@ -61,7 +92,7 @@ def load(path: Path, scene, precision: str):
         callbacks = pickle.load(io.BytesIO(data.pop("callbacks").tobytes()))
     except Exception as exc:  # a truncated or foreign pickle
         raise InputError(f"--resume {str(path)!r}: the checkpoint is damaged (callbacks: {exc})") from exc
-    return data, callbacks
+    return state_of(data, scene.effect_names), callbacks
 
 
 class Checkpoints:
@@ -75,7 +106,7 @@ class Checkpoints:
         self.callbacks, self.diagnostics = callbacks, diagnostics
 
     def save(self, sim, name: str = "checkpoint.npz", state: dict = None) -> None:
-        save(self.out_dir / name, self.scene, self.precision, state or sim.solver.export_state(), self.callbacks())
+        save(self.out_dir / name, self.scene, self.precision, state or sim.solver.give_state(), self.callbacks())
 
     def __call__(self, sim) -> None:
         if sim.solver.steps:

@@ -29,15 +29,84 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
 
 and for the run around the step: ``export_state()`` / ``import_state(data)`` (checkpoints) and
 ``figures()`` (summary.json).
+
+An effect that a scene switches on by its parameters declares them in ``parameters`` (``Parameter``:
+name, type, default, help, range, and the record's field it sets): every scene then has them, for
+``--set name=value``, and ``from_params`` builds the record they ask for. Adding such an effect is one
+module in this package (found by ``tmps.effects.registered``) and, to switch it on by default, one
+line in a scene's ``Params``.
 """
 from dataclasses import asdict, dataclass
+import math
 import typing
+
+from tmps.errors import require
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A scene parameter an effect declares (``--set name=value`` in every scene)."""
+
+    name: str
+    type: type  # bool, int, float or str
+    default: object
+    help: str
+    field: typing.Optional[str] = None  # the effect record's field it sets; None: it switches the effect
+    low: typing.Optional[float] = None  # the allowed range of a number, each end open or closed
+    high: typing.Optional[float] = None
+    open_low: bool = False
+    open_high: bool = False
+    choices: tuple = ()  # the allowed values of a str
+
+    def allowed(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        low = "-inf" if self.low is None else f"{self.low:g}"
+        high = "inf" if self.high is None else f"{self.high:g}"
+        return f"in {'(' if self.open_low or self.low is None else '['}{low}, {high}{')' if self.open_high or self.high is None else ']'}"
+
+    def check(self, value) -> None:
+        """InputError naming the parameter unless ``value`` is of its type and in its range."""
+        if self.type is bool:
+            require(isinstance(value, bool), self.name, value, f"{self.help}: must be true or false")
+            return
+        if self.choices:
+            require(value in self.choices, self.name, value, f"{self.help}: must be {self.allowed()}")
+            return
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        if ok and self.low is not None:
+            ok = value > self.low if self.open_low else value >= self.low
+        if ok and self.high is not None:
+            ok = value < self.high if self.open_high else value <= self.high
+        require(ok, self.name, value, f"{self.help}: must be {self.allowed()}")
 
 
 @dataclass(frozen=True)
 class Effect:
     name: typing.ClassVar[str] = "effect"
     runtime_class: typing.ClassVar[type] = None  # set by ``carried_by``; None where the core step carries it
+    parameters: typing.ClassVar[tuple] = ()  # the scene parameters it declares (Parameter)
+    step_order: typing.ClassVar[int] = 100  # effects switched on by parameters: built, and act at one point of the step, in this order
+
+    def __post_init__(self):
+        for parameter in self.parameters:
+            if parameter.field is not None:
+                parameter.check(getattr(self, parameter.field))
+
+    @classmethod
+    def check_params(cls, p) -> None:
+        """Check this effect's scene parameters in ``p``, also when they do not switch it on."""
+        for parameter in cls.parameters:
+            parameter.check(getattr(p, parameter.name))
+
+    @classmethod
+    def from_params(cls, p) -> typing.Optional["Effect"]:
+        """The record the scene parameters ``p`` ask for, or None: by default the effect is on when its
+        switch (the parameter that sets no field) is true, with its fields from the other parameters."""
+        switch = next((q for q in cls.parameters if q.field is None), None)
+        if switch is None or not getattr(p, switch.name):
+            return None
+        return cls(**{q.field: getattr(p, q.name) for q in cls.parameters if q.field is not None})
 
     def runtime(self, solver):
         """The object that carries this effect in ``solver``; None if the core step does."""

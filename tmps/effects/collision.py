@@ -5,8 +5,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
-from tmps.errors import require
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 
 FLUID = int(Kind.FLUID)
@@ -15,12 +14,15 @@ FLUID = int(Kind.FLUID)
 @dataclass(frozen=True)
 class Collision(Effect):
     name = "collision"
+    step_order = 30
+    parameters = (
+        Parameter("collision", bool, False, "Koshizuka's particle collision model"),
+        Parameter("collision_distance", float, 0.5, "the collision model's distance / l0", field="distance", low=0, high=1,
+                  open_low=True, open_high=True),
+        Parameter("restitution", float, 0.2, "the collision model's restitution coefficient", field="restitution", low=0, high=1),
+    )
     distance: float = 0.5  # alpha: collision distance / l0
     restitution: float = 0.2  # e
-
-    def __post_init__(self):
-        require(0 < self.distance < 1, "collision_distance", self.distance, "collision distance / l0 must be in (0, 1)")
-        require(0 <= self.restitution <= 1, "restitution", self.restitution, "must be in [0, 1]")
 
 
 @carried_by(Collision)

@@ -3,21 +3,32 @@ core prediction kernel carries (tmps/solver.py). Naming them switches those term
 FreeSlip takes the wall particles out of the viscous term."""
 from dataclasses import dataclass
 
-from tmps.effects.base import Effect
+from tmps.effects.base import Effect, Parameter
 
 
 @dataclass(frozen=True)
 class Gravity(Effect):
-    """The body force (g_x, -g) of the scene's Physics."""
+    """The body force (g_x, -g) of the scene's Physics (on where g > 0 or g_x != 0)."""
 
     name = "gravity"
+    step_order = 0
+
+    @classmethod
+    def from_params(cls, p):
+        return cls() if p.g > 0 or p.g_x != 0 else None
 
 
 @dataclass(frozen=True)
 class Viscosity(Effect):
-    """nu <lap u> by the Laplacian model (4), with the scene's nu."""
+    """nu <lap u> by the Laplacian model (4), with the scene's nu (on where nu > 0)."""
 
     name = "viscosity"
+    step_order = 10
+    parameters = (Parameter("viscosity", bool, True, "the viscous term nu <lap u> of eq. (4)"),)
+
+    @classmethod
+    def from_params(cls, p):
+        return cls() if p.viscosity and p.nu > 0 else None
 
 
 @dataclass(frozen=True)
@@ -27,3 +38,9 @@ class FreeSlip(Effect):
     zero velocity is the no-slip condition, held on their centre line."""
 
     name = "free_slip"
+    step_order = 20
+    parameters = (Parameter("free_slip", bool, False, "free-slip walls: no wall particles in (4); else no-slip"),)
+
+    @classmethod
+    def from_params(cls, p):
+        return cls() if p.free_slip and Viscosity.from_params(p) is not None else None

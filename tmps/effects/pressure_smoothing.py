@@ -16,8 +16,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
-from tmps.errors import require
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 from tmps.neighbours import lattice_neighbours
 from tmps.weights import w
@@ -28,12 +27,15 @@ DUMMY, VACANT = int(Kind.DUMMY), int(Kind.VACANT)
 @dataclass(frozen=True)
 class PressureSmoothing(Effect):
     name = "pressure_smoothing"
+    step_order = 70
+    parameters = (
+        Parameter("pressure_smoothing", bool, False, "P blended with its neighbourhood's mean after (9)"),
+        Parameter("smoothing_alpha", float, 1.0, "the pressure smoothing's blend", field="alpha", low=0, high=1, open_low=True),
+        Parameter("smoothing_self_weight", float, 1.0, "the pressure smoothing's own-particle weight, in mean lattice neighbours",
+                  field="self_weight", low=0, high=10),
+    )
     alpha: float = 1.0  # blend: 0 keeps P of (9), 1 takes the neighbourhood mean
     self_weight: float = 1.0  # the particle's own weight, in units of a mean lattice neighbour's
-
-    def __post_init__(self):
-        require(0 < self.alpha <= 1, "smoothing_alpha", self.alpha, "the blend must be in (0, 1]")
-        require(0 <= self.self_weight <= 10, "smoothing_self_weight", self.self_weight, "must be in [0, 10]")
 
 
 @carried_by(PressureSmoothing)

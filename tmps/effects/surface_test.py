@@ -18,8 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
-from tmps.errors import require
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 from tmps.state import DeviceCount
 from tmps.weights import w
@@ -30,10 +29,14 @@ FLUID = int(Kind.FLUID)
 @dataclass(frozen=True)
 class CentroidSurfaceTest(Effect):
     name = "surface_test"
+    step_order = 50
+    parameters = (
+        Parameter("surface_test", bool, False, "the second free-surface test: water with n < n0 but a complete "
+                  "neighbourhood keeps P < 0"),
+        Parameter("surface_shift", float, 0.2, "the surface test's largest centroid deviation inside the water, in l0", field="shift",
+                  low=0, high=1, open_low=True, open_high=True),
+    )
     shift: float = 0.2  # the largest centroid deviation of a particle inside the water, in l0
-
-    def __post_init__(self):
-        require(0 < self.shift < 1, "surface_shift", self.shift, "the centroid deviation must be in (0, 1) l0")
 
 
 @carried_by(CentroidSurfaceTest)

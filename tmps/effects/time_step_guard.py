@@ -18,7 +18,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.errors import require
 
 COEFFICIENTS = {"acoustic": 0.3, "flow": 0.2, "viscous": 0.125, "body_force": 0.25}
@@ -44,10 +44,17 @@ def limits(physics, speed: float, acceleration: float) -> dict:
 @dataclass(frozen=True)
 class TimeStepGuard(Effect):
     name = "time_step_guard"
+    step_order = 40
+    parameters = (Parameter("time_step_guard", str, "off", "the time-step guard: off, adapt (dt within [dt/100, dt]) "
+                            "or stop", choices=("off", "adapt", "stop")),)
     mode: str = "adapt"  # "adapt" or "stop"
 
     def __post_init__(self):
         require(self.mode in ("adapt", "stop"), "time_step_guard", self.mode, "choose off, adapt or stop")
+
+    @classmethod
+    def from_params(cls, p):
+        return None if p.time_step_guard == "off" else cls(mode=p.time_step_guard)
 
 
 @carried_by(TimeStepGuard)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.errors import require
 from tmps.kinds import Kind
 from tmps.weights import w_grad
@@ -32,10 +32,19 @@ FLUID = int(Kind.FLUID)
 @dataclass(frozen=True)
 class Turbulence(Effect):
     name = "turbulence"
+    step_order = 80
+    parameters = (
+        Parameter("turbulence", bool, False, "Smagorinsky's sub-particle-scale eddy viscosity in (4)"),
+        Parameter("smagorinsky", float, 0.12, "the Smagorinsky constant C_s", field="smagorinsky", low=0, high=0.5,
+                  open_low=True),
+    )
     smagorinsky: float = 0.12  # C_s
 
-    def __post_init__(self):
-        require(0 < self.smagorinsky <= 0.5, "smagorinsky", self.smagorinsky, "the Smagorinsky constant must be in (0, 0.5]")
+    @classmethod
+    def check_params(cls, p) -> None:
+        super().check_params(p)
+        require(not p.turbulence or p.viscosity, "turbulence", p.turbulence,
+                "the eddy viscosity acts through the viscous term (4): it needs viscosity=true")
 
 
 @carried_by(Turbulence)

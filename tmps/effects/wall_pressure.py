@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, carried_by
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 from tmps.weights import w
 
@@ -30,6 +30,9 @@ FLUID, WALL, INFLOW = int(Kind.FLUID), int(Kind.WALL), int(Kind.INFLOW)
 @dataclass(frozen=True)
 class ExtrapolatedWallPressure(Effect):
     name = "extrapolated_wall_pressure"
+    step_order = 60
+    parameters = (Parameter("extrapolated_wall_pressure", bool, False, "walls take P from the water around them, "
+                            "not from (9)"),)
 
 
 @carried_by(ExtrapolatedWallPressure)

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import ROOT, SCENES, run_cli
 
-ALL_SCENES = sorted(SCENES.glob("*.py"))
+ALL_SCENES = sorted(p for p in SCENES.glob("*.py") if not p.name.startswith("_"))
 
 
 @pytest.mark.parametrize("scene", ALL_SCENES, ids=lambda p: p.stem)

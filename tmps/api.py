@@ -1,12 +1,12 @@
 """The Python API: load a scene, change it, run it, and get its results as numpy arrays.
 
     import tmps
-    run = tmps.run("scenes/plunging.py", h_out=0.12, t_end=5, video=False)
+    run = tmps.run("plunging", h_out=0.12, t_end=5, video=False)   # a packaged scene, or a scene file's path
     run.summary["probes"]["h_out_m"]       # summary.json as a dict
     run.particles["x"], run.particles["v"]  # the final particles (no vacant slots)
     run.table("profile.csv")                # any CSV the run wrote, as a numpy record array
 
-    scene = tmps.load("scenes/undular.py", h_init=0.19)   # a Scene: frozen, but dataclasses.replace works
+    scene = tmps.load("undular", h_init=0.19)   # a Scene: frozen, but dataclasses.replace works
     run = tmps.run(scene, out="renders/mine")
 
 ``python -m tmps`` is a thin layer over the same ``run_scene``. Taichi is initialised by each

@@ -1,4 +1,6 @@
-"""Command line: ``python -m tmps SCENE [--set name=value ...] [options]``."""
+"""Command line: ``python -m tmps SCENE [--set name=value ...] [options]``; ``python -m tmps --list``.
+
+SCENE is the name of a packaged scene (``plunging``) or the path to a scene file."""
 import argparse
 import sys
 from pathlib import Path
@@ -13,7 +15,9 @@ EXIT_STOPPED = 3
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m tmps", description="Run a tmps scene (2D E-MPS free-surface flow) "
                                  "and write its video, probes and summary.json under renders/<scene>/.")
-    ap.add_argument("scene", help="scene file, e.g. scenes/dam_break.py")
+    ap.add_argument("scene", nargs="?", help="a packaged scene by name (e.g. plunging; see --list) or the path to a "
+                    "scene file (e.g. scenes/dam_break.py or your own)")
+    ap.add_argument("--list", action="store_true", help="list the packaged scenes and exit")
     ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
                     help="override a scene parameter (repeatable); unknown names are an error")
     ap.add_argument("--arch", choices=["cpu", "cuda", "vulkan"], default="cpu", help="Taichi backend (default cpu)")
@@ -44,8 +48,23 @@ def _print_summary(summary: dict) -> None:
             print(f"  {key:22s} {value:.6g}")
 
 
+def list_scenes() -> None:
+    from tmps import catalogue
+
+    scenes = catalogue.packaged()
+    width = max(len(name) for name in scenes)
+    for name, path in scenes.items():
+        print(f"{name:{width}s}  {catalogue.summary(path)}")
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if args.list:
+        list_scenes()
+        return 0
+    if args.scene is None:
+        print("tmps: error: give a scene (a packaged scene's name or a scene file; python -m tmps --list)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         from tmps.scene import load_scene
 

@@ -1,28 +1,34 @@
 """Scene descriptions: parameters a user may set, the resolved physics, and the frozen Scene.
 
-A scene file in ``scenes/`` defines ``Params`` (a frozen dataclass deriving from ``SceneParams``)
-and ``build(params) -> Scene``. ``load_scene`` imports it, applies ``--set name=value`` overrides
-with the field's type, and builds; every problem is an ``InputError`` raised before anything runs.
+A scene file defines ``Params`` (a frozen dataclass deriving from ``SceneParams``) and
+``build(params) -> Scene``. The scenes that ship with tmps are the package ``tmps.scenes`` (the
+project's ``scenes/`` folder): ``resolve_scene`` takes a path to any scene file or the name of a
+packaged one. ``load_scene`` imports it, applies ``--set name=value`` overrides with the field's
+type, and builds; every problem is an ``InputError`` raised before anything runs.
+
+``SceneParams`` holds the parameters every scene has (``CoreParams``) and those that each effect
+declares (``Effect.parameters``, tmps/effects/base.py), found in tmps/effects by
+``tmps.effects.registered``; ``SceneParams.effects()`` gives the records they switch on.
 """
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields, make_dataclass
 import importlib.util
 import math
 from pathlib import Path
 import sys
 import typing
 
-from tmps.effects import (CentroidSurfaceTest, Collision, Effect, ExtrapolatedWallPressure, FreeSlip, Gravity,
-                          PressureSmoothing, TimeStepGuard, Turbulence, Viscosity)
+from tmps import catalogue
+from tmps.effects import Effect, registered
 from tmps.errors import InputError, require
 from tmps.geometry import Box, ParticleSet, dummy_layers_for
 from tmps.weights import lattice_constants
 
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"  # the scene files beside the package
+SCENES_DIR = catalogue.FOLDER  # the packaged scenes (the project's scenes/)
 
 
 @dataclass(frozen=True)
-class SceneParams:
-    """Parameters every scene has. Defaults are the paper's §3.1 values."""
+class CoreParams:
+    """Parameters every scene has, the effects' own apart. Defaults are the paper's §3.1 values."""
 
     l0: float = 5.0e-3  # particle spacing ("particle diameter") [m]
     re_over_l0: float = 2.1  # influence radius r_e / l0
@@ -37,20 +43,6 @@ class SceneParams:
     fps: float = 30.0  # video frames per simulated second
     speed_max: float = 2.0  # top of the colour scale [m/s]
     frame_width: int = 960  # video width [px]
-    viscosity: bool = True  # Effect.VISCOSITY: nu <lap u>, eq. (4)
-    free_slip: bool = False  # FreeSlip: the walls exert no shear (no wall particles in (4)); else no-slip
-    surface_test: bool = False  # CentroidSurfaceTest: water with n < n0 but a complete neighbourhood keeps P < 0
-    surface_shift: float = 0.2  # its largest centroid deviation inside the water, in l0, in (0, 1)
-    extrapolated_wall_pressure: bool = False  # ExtrapolatedWallPressure: walls take P from the water around them, not (9)
-    collision: bool = False  # Effect.COLLISION: Koshizuka's particle collision model
-    collision_distance: float = 0.5  # collision distance / l0
-    restitution: float = 0.2  # collision restitution coefficient
-    time_step_guard: str = "off"  # Effect.TIME_STEP_GUARD: "off", "adapt" (dt within [dt/100, dt]) or "stop"
-    pressure_smoothing: bool = False  # PressureSmoothing: P blended with its neighbourhood's mean after (9)
-    smoothing_alpha: float = 1.0  # its blend, in (0, 1]
-    smoothing_self_weight: float = 1.0  # its own particle's weight, in mean lattice neighbours
-    turbulence: bool = False  # Turbulence: Smagorinsky's sub-particle-scale eddy viscosity in (4)
-    smagorinsky: float = 0.12  # its constant C_s, in (0, 0.5]
 
     def __post_init__(self):
         require(self.l0 > 0, "l0", self.l0, "particle spacing must be > 0 m")
@@ -68,39 +60,28 @@ class SceneParams:
         require(self.fps > 0, "fps", self.fps, "frame rate must be > 0 per simulated second")
         require(self.speed_max > 0, "speed_max", self.speed_max, "colour range top must be > 0 m/s")
         require(64 <= self.frame_width <= 4096, "frame_width", self.frame_width, "must be in [64, 4096] px")
-        # the effect records check their own parameters, also when the scene does not switch them on
-        Collision(distance=self.collision_distance, restitution=self.restitution)
-        if self.time_step_guard != "off":
-            TimeStepGuard(mode=self.time_step_guard)
-        self.smoothing()
-        CentroidSurfaceTest(shift=self.surface_shift)
-        Turbulence(smagorinsky=self.smagorinsky)
-        require(not self.turbulence or self.viscosity, "turbulence", self.turbulence,
-                "the eddy viscosity acts through the viscous term (4): it needs viscosity=true")
 
-    def smoothing(self) -> PressureSmoothing:
-        return PressureSmoothing(alpha=self.smoothing_alpha, self_weight=self.smoothing_self_weight)
 
-    def effects(self, *extra) -> tuple:
-        """The effects these parameters switch on, then the scene's own ``extra`` ones."""
-        named = [Gravity()] if self.g > 0 or self.g_x != 0 else []
-        if self.viscosity and self.nu > 0:
-            named.append(Viscosity())
-            if self.free_slip:
-                named.append(FreeSlip())
-        if self.collision:
-            named.append(Collision(distance=self.collision_distance, restitution=self.restitution))
-        if self.time_step_guard != "off":
-            named.append(TimeStepGuard(mode=self.time_step_guard))
-        if self.surface_test:
-            named.append(CentroidSurfaceTest(shift=self.surface_shift))
-        if self.extrapolated_wall_pressure:
-            named.append(ExtrapolatedWallPressure())
-        if self.pressure_smoothing:
-            named.append(self.smoothing())
-        if self.turbulence:
-            named.append(Turbulence(smagorinsky=self.smagorinsky))
-        return tuple(named) + tuple(extra)
+EFFECTS = registered()  # every effect of tmps/effects, in step order
+
+
+def _check_effect_parameters(self):
+    CoreParams.__post_init__(self)
+    for effect in EFFECTS:  # each checks its parameters, also when they do not switch it on
+        effect.check_params(self)
+
+
+def _effects(self, *extra) -> tuple:
+    """The effects these parameters switch on, in step order, then the scene's own ``extra`` ones."""
+    named = (effect.from_params(self) for effect in EFFECTS)
+    return tuple(e for e in named if e is not None) + tuple(extra)
+
+
+SceneParams = make_dataclass(
+    "SceneParams", [(q.name, q.type, field(default=q.default)) for effect in EFFECTS for q in effect.parameters],
+    bases=(CoreParams,), frozen=True,
+    namespace={"__module__": __name__, "__post_init__": _check_effect_parameters, "effects": _effects,
+               "__doc__": "Parameters every scene has: CoreParams' and those the effects declare (tmps/effects)."})
 
 
 @dataclass(frozen=True)
@@ -154,7 +135,7 @@ class Scene:
     particles: ParticleSet
     domain: Box  # particles leaving it are deactivated and counted
     view: Box  # region drawn in the video
-    probes: tuple = ()  # objects with interval, sample(sim, snapshot), finish(out_dir) -> dict
+    probes: tuple = ()  # tmps.probes.Probe objects: interval, sample(sim, snapshot), finish(sim) -> write(out_dir) -> dict
     capacity: typing.Optional[int] = None  # particle slots; default: the initial count
     solids: tuple = ()  # Boxes of solid (walls, step, weir): no fluid belongs inside
 
@@ -246,10 +227,24 @@ def parse_overrides(params_cls, assignments) -> dict:
     return out
 
 
-def load_scene_module(path):
-    path = Path(path)
-    if not path.is_file():
+def resolve_scene(scene) -> Path:
+    """A scene file: ``scene`` is a path to one, or the name of a packaged scene (``plunging``)."""
+    path = Path(scene)
+    if path.is_file():
+        return path
+    known = catalogue.packaged()
+    if str(scene) in known:
+        return known[str(scene)]
+    if path.exists():
+        raise InputError(f"scene {str(scene)!r} is not a file")
+    if path.suffix == ".py" or len(path.parts) > 1:
         raise InputError(f"scene file {str(path)!r} does not exist")
+    raise InputError(f"scene {str(scene)!r}: no such file, and no packaged scene of that name "
+                     f"(packaged: {', '.join(known)}; python -m tmps --list)")
+
+
+def load_scene_module(scene):
+    path = resolve_scene(scene)
     spec = importlib.util.spec_from_file_location(f"tmps_scene_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # so that checkpoints can unpickle the scene's objects

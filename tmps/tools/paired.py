@@ -25,11 +25,12 @@ import tarfile
 import tempfile
 import time
 
+import tmps
 from tmps.scene import SCENES_DIR
 from tmps.tools.bench import ACOUSTIC_COURANT
 
 BASE_PACKAGE = "tmps_base"
-ROOT = SCENES_DIR.parent
+ROOT = Path(tmps.__file__).resolve().parent.parent  # the git checkout tmps runs from
 
 
 def unpack_commit(rev: str, into: Path) -> Path:

@@ -2,7 +2,6 @@
 scenes, a scene is found by its name from any folder, and ``--list`` names the packaged scenes."""
 import json
 import os
-from pathlib import Path
 import shutil
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""The regime rule (tmps.regime.classify), the crest finder (surface_crests) and the verdict over
+"""The regime rule (tmps.flume.regime.classify), the crest finder (surface_crests) and the verdict over
 windows on synthetic time-averaged fields: a jet on the bed, a jet on the surface over reversed bed
 flow with a wave train, supercritical flow through the station or only below the nappe, and flows
 that are none of these."""

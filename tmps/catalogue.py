@@ -29,9 +29,9 @@ def packaged() -> dict:
 
 
 def summary(path) -> str:
-    """The first line of a scene file's docstring, read without importing it."""
+    """The first paragraph of a scene file's docstring, on one line, read without importing it."""
     try:
         doc = ast.get_docstring(ast.parse(Path(path).read_text()))
     except (OSError, SyntaxError, ValueError):
         return ""
-    return doc.strip().splitlines()[0] if doc else ""
+    return " ".join(doc.split("\n\n")[0].split()) if doc else ""

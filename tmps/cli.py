@@ -52,7 +52,9 @@ def list_scenes() -> None:
     from tmps import catalogue
 
     scenes = catalogue.packaged()
-    width = max(len(name) for name in scenes)
+    if not scenes:
+        print(f"tmps: no packaged scenes in {catalogue.FOLDER}", file=sys.stderr)
+    width = max((len(name) for name in scenes), default=0)
     for name, path in scenes.items():
         print(f"{name:{width}s}  {catalogue.summary(path)}")
 

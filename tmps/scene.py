@@ -237,10 +237,10 @@ def resolve_scene(scene) -> Path:
         return known[str(scene)]
     if path.exists():
         raise InputError(f"scene {str(scene)!r} is not a file")
+    packaged = f"packaged scenes, by name: {', '.join(known)} (python -m tmps --list)"
     if path.suffix == ".py" or len(path.parts) > 1:
-        raise InputError(f"scene file {str(path)!r} does not exist")
-    raise InputError(f"scene {str(scene)!r}: no such file, and no packaged scene of that name "
-                     f"(packaged: {', '.join(known)}; python -m tmps --list)")
+        raise InputError(f"scene file {str(path)!r} does not exist; {packaged}")
+    raise InputError(f"scene {str(scene)!r}: no such file, and no packaged scene of that name; {packaged}")
 
 
 def load_scene_module(scene):

@@ -352,6 +352,7 @@ class Solver:
                 self._end_step()
                 return
             # it ran stage 1 and stopped at r*, where a list outgrew the lists: stages 2 to 4 follow here
+            # (the after-prediction hooks have nothing to do: none was due, or the step would not be in one launch)
         else:
             # 1. u* = u^n + dt (nu <lap u> + g), r* = r^n + dt u*: eqs. (4), (2); inflow moves, outflow removes
             self._move = st.predict(self.grid.lists)

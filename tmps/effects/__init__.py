@@ -20,7 +20,6 @@ from tmps.effects.turbulence import Turbulence
 from tmps.effects.wall_pressure import ExtrapolatedWallPressure
 
 
-
 def registered() -> tuple:
     """Every effect record class defined in this package's modules, in ``step_order``."""
     for module in pkgutil.iter_modules(__path__):

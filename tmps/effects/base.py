@@ -70,10 +70,14 @@ class Parameter:
         if self.type is bool:
             require(isinstance(value, bool), self.name, value, f"{self.help}: must be true or false")
             return
-        if self.choices:
-            require(value in self.choices, self.name, value, f"{self.help}: must be {self.allowed()}")
+        if self.type is str:
+            require(isinstance(value, str) and (not self.choices or value in self.choices), self.name, value,
+                    f"{self.help}: must be " + (self.allowed() if self.choices else "a string"))
             return
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        number = (int,) if self.type is int else (int, float)  # an int passes where a float is asked for
+        ok = isinstance(value, number) and not isinstance(value, bool) and math.isfinite(value)
+        if ok and self.choices:
+            ok = value in self.choices
         if ok and self.low is not None:
             ok = value > self.low if self.open_low else value >= self.low
         if ok and self.high is not None:

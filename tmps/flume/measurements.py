@@ -39,7 +39,7 @@ class Window:
         self.t0 = self.t1 = t0
         self.removed0 = self.removed1 = removed0
 
-    def add(self, sample: "Sample"):
+    def add(self, sample: Sample):
         """One snapshot's measurements."""
         eta, xy, v = sample.eta, sample.fluid_x, sample.fluid_v
         seen = np.isfinite(eta)
@@ -69,6 +69,7 @@ class Window:
                 out.section_sums[key] += value
         out.t1, out.removed1 = windows[-1].t1, windows[-1].removed1
         return out
+
 
 class FlumeMeasurements:
     """What a flume run measures on each snapshot: the surface per profile bin (the top of the
@@ -104,7 +105,7 @@ class FlumeMeasurements:
         inside = water & (np.abs(x - x_section) < half)
         return float(u[inside].sum()) * self.l0**2 / (2 * half)
 
-    def measure(self, snap, t, removed) -> "Sample":
+    def measure(self, snap, t, removed) -> Sample:
         """One snapshot's measurements, for Window.add."""
         x, y = snap["x"][:, 0].astype(float), snap["x"][:, 1].astype(float)
         u = snap["v"][:, 0].astype(float)

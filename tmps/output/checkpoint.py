@@ -23,7 +23,7 @@ from tmps.errors import InputError
 from tmps.output.files import write_npz
 from tmps.solver import SolverState
 
-FORMAT = "tmps-checkpoint-2"
+FORMAT = "tmps-checkpoint-3"  # 3: the flume's probes in tmps.flume, its samples as named records
 REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "particle_x", "particle_v", "particle_p",
             "particle_n", "particle_kind", "particle_id")
 COUNTERS = ("time", "steps", "n_created", "next_id", "n_removed", "n_left", "n_nonfinite", "move", "dt",
@@ -105,7 +105,7 @@ class Checkpoints:
         self.out_dir, self.scene, self.precision, self.every = Path(out_dir), scene, precision, every
         self.callbacks, self.diagnostics = callbacks, diagnostics
 
-    def save(self, sim, name: str = "checkpoint.npz", state: dict = None) -> None:
+    def save(self, sim, name: str = "checkpoint.npz", state: SolverState = None) -> None:
         save(self.out_dir / name, self.scene, self.precision, state or sim.solver.give_state(), self.callbacks())
 
     def __call__(self, sim) -> None:

@@ -9,7 +9,7 @@ starts with the pool at its highest level and steps it down, so that each level 
 of the level before. At every level the controller moves the crest from the weir equation's guess
 until the station depth holds (at most ``control_max_time``), the outflow settles, and then the
 flow is observed for ``--observe`` seconds: averaged over the whole observation and classified in
-regime.WINDOW pieces (tmps/regime.py). Independent runs at a few depths (``--independent``), each
+regime.WINDOW pieces (tmps/flume/regime.py). Independent runs at a few depths (``--independent``), each
 started from each of the pools in ``--pools`` (0: empty), show whether two states exist at one
 depth. The runs are points of a sweep (tmps.tools.sweep: ``--jobs`` at once, or on a Dask cluster
 with ``--scheduler``), each in DIR/points/<run>; they write checkpoints, a run whose summary.json

@@ -9,9 +9,9 @@ and velocities by particle id come from the run's own checkpoint. Long runs (LON
 break to T = 3.2 and three seconds of the coarse plunging flume; the figures a user reads from
 their summaries and probe files. With --fp64 only the short runs, in f64.
 
-The reference in tests/data/ was recorded with this script at the commit before the neighbour
-lists (67f43c5), where every step re-binned the particles by cell. The spread that a change of
-summation order alone causes was measured at that commit too, by running this script with the
+The reference in tests/data/ was recorded with this script on the step before the neighbour
+lists, which re-binned the particles by cell every step. The spread that a change of
+summation order alone causes was measured on that step too, by running this script with the
 neighbour sums taken in three other orders (rows of cells in reverse; particles within a cell in
 descending slot order; both) and taking the largest difference of each figure from the reference
 (tests/data/step_reference.json, key "spread").
@@ -36,7 +36,7 @@ SHORT = {
 LONG_DAM_BREAK = ("dam_break.py", ["l0=0.005", "t_end=0.27"])
 LONG_FLUME = ("plunging.py", ["l0=0.01", "t_end=3"])
 FLUME_DEPTH_WINDOW = (2.0, 3.0)  # the station depth is averaged over this window [s]
-# what today's code needs to run what 67f43c5 ran: its tailwater controller is today's "integral" one
+# what today's code needs to run what the reference's step ran: its tailwater controller is today's "integral" one
 REFERENCE_SETTINGS = ("controller=integral",)
 
 

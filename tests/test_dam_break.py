@@ -4,7 +4,7 @@ their own MPS computation of it.
 The front (leading edge of the water body, see SurgeFront) leads the experiment more as T grows:
 at l0 = 5 mm it is +8% at T = 1.15, +12% at T = 1.94, +13 to +16% at T = 2.32 (round-off-level
 changes, such as the order of neighbour sums, move it by 3 points) and +19% at T = 2.72; neither
-l0 = 2.5 mm nor c = 30 m/s (dt = 5e-5 s) changes that by more than 2 points (README). Koshizuka
+l0 = 2.5 mm nor c = 30 m/s (dt = 5e-5 s) changes that by more than 2 points (docs/validation.md). Koshizuka
 & Oka's MPS leads their experiment in the same way (+17% at T = 2.32, +22% at T = 2.72), so the
 front is held to the experiment within 15% up to T = 2 and to their MPS within 8% up to T = 2.72.
 """

@@ -33,7 +33,7 @@ def test_pressure_profile_is_linear_in_depth(still_tank):
     """Linear over the depth, at the scale of two layers. Next to the fixed wall particles the tank
     may settle into a layered state in which the first layers above the bed alternate by up to
     15% of rho g H (a wavelength of 2 l0); whether it does at l0 = 10 mm depends on round-off
-    alone: at commit 67f43c5 the single-layer R^2 was 0.997, and 0.965 with its neighbour sums taken
+    alone: on the step that re-binned every step the single-layer R^2 was 0.997, and 0.965 with its neighbour sums taken
     in reverse order (rows and cells; see tests/record_step_reference.py), 0.979 with the neighbour
     lists. Averaging pairs of layers removes the alternation, not the hydrostatic trend (R^2 of the
     pairs: 0.9995, 0.9992, 0.9987)."""

@@ -6,6 +6,8 @@ import pytest
 
 from conftest import ROOT, run_module
 
+pytestmark = pytest.mark.slow  # two solvers warmed up and taking turns
+
 
 def test_the_same_code_at_two_places_gives_the_same_state():
     changed = subprocess.run(["git", "status", "--porcelain", "tmps", "scenes"], cwd=ROOT, capture_output=True,

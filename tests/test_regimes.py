@@ -2,7 +2,11 @@
 two levels in one run and an independent run, collected into regime_map.csv, .md and .png."""
 import csv
 
+import pytest
+
 from conftest import SCENES, run_module
+
+pytestmark = pytest.mark.slow  # the regime map's own runs
 
 
 def test_a_rising_branch_and_an_independent_run_make_the_map(tmp_path):

@@ -1,11 +1,11 @@
 """The step with neighbour lists computes what the step that re-binned every step computed.
 
 The reference (tests/data/step_reference*.npz, step_reference.json) was recorded with
-tests/record_step_reference.py at commit 67f43c5, before the neighbour lists: every step then
+tests/record_step_reference.py on the step before the neighbour lists: every step then
 re-binned and re-sorted all particles, so the order of every neighbour sum differs from today's
 (the lists keep the order of their last build). A change of summation order alone moves results
 by round-off, which E-MPS's stiff pressure (9) amplifies; that spread was measured by running the
-recorder with the neighbour sums in other orders (at 67f43c5: rows of cells reversed, particles
+recorder with the neighbour sums in other orders (on the re-binning step: rows of cells reversed, particles
 within a cell in descending order, both; on the list step: each list summed backwards, the lists
 built with the rows reversed, both), and the largest difference of each figure between any two of
 those seven runs is the "spread" in step_reference.json.
@@ -29,6 +29,8 @@ import pytest
 
 from conftest import ROOT
 import record_step_reference as recorder
+
+pytestmark = pytest.mark.slow  # whole runs against the recorded reference
 
 DATA = ROOT / "tests" / "data"
 REFERENCE = json.loads((DATA / "step_reference.json").read_text())

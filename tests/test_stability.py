@@ -12,6 +12,8 @@ import pytest
 
 from tmps.tools.hardcases import CASES, run_case
 
+pytestmark = pytest.mark.slow  # the hard cases: flume and tank runs of seconds to minutes
+
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_hard_case_stays_stable(name, tmp_path):

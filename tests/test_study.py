@@ -3,10 +3,10 @@ it runs, writes its table, plot and record, and errors fall as l0 falls.
 
 Where the answer is analytical (still tank: rho g (H - z); channel: the series solution) the error
 itself must fall over the quick levels, 20, 10 and 5 mm (the channel: 1, 0.5, 0.25 mm). For the
-channel it goes on falling at first order (README); the still tank's stops below 5 mm, where the
-layers next to the bed alternate by up to 24% of rho g H (README), which the quick levels do not
+channel it goes on falling at first order (docs/validation.md); the still tank's stops below 5 mm, where the
+layers next to the bed alternate by up to 24% of rho g H (docs/validation.md), which the quick levels do not
 reach. The dam-break front is compared with an experiment that the converged scheme leads by
-about 11% (README, dam break), so its error against the experiment need not fall; there the front
+about 11% (docs/validation.md, dam break), so its error against the experiment need not fall; there the front
 must change less from 10 to 5 mm than from 20 to 10 mm.
 """
 import json
@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from conftest import run_module
+
+pytestmark = pytest.mark.slow  # the quick accuracy-versus-cost study: a sweep of fresh processes
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +63,8 @@ def test_flume_balances_its_discharge_and_costs_are_measured(study):
     _, record = study
     q = record["flume"]["q_out_m2s"]
     # at 25 mm the inflow is two particles deep and 2 s of outflow are some 130 particles: the balance
-    # there is -5 to -8% by round-off alone (commit 67f43c5: within 5% where it was made, -7.5% on an AMD
-    # EPYC); it must improve with resolution
+    # there is -5 to -8% by round-off alone (the step before the neighbour lists: within 5% on
+    # one machine, -7.5% on an AMD EPYC); it must improve with resolution
     assert q["errors"][1] < q["errors"][0] and q["errors"][1] < 0.05, q
     assert all(v is not None for v in record["flume"]["h_out_m"]["values"])
     costs = {c["effect"]: c for c in record["effect_costs"]["costs"]}

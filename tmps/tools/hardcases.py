@@ -1,4 +1,4 @@
-"""Hard cases for stability, and a command that runs them and prints the README's table.
+"""Hard cases for stability, and a command that runs them and prints the table of docs/validation.md.
 
     python -m tmps.tools.hardcases [--l0 0.01] [--out renders/hardcases]
 
@@ -38,8 +38,13 @@ CASES = {
     "fast_jet_on_a_wall": HardCase(
         "jet_impact.py", ("t_end=0.6",), False, 2 * math.sqrt(3.0**2 + 2 * G * 0.17),
         "2 x the 3 m/s jet after its fall"),
+    # the tank's walls above the highest point a particle under the speed bound can reach (the pool's
+    # 0.1 m + (2 sqrt(2 g 0.4))^2 / 2 g = 1.7 m): a splash drop over the default 0.7 m walls (one, on an
+    # Intel Xeon, rose to 1.02 m and left over the left wall) is not lost through a wall, and one that
+    # leaves this tank has gone through one
     "block_dropped_on_a_pool": HardCase(
-        "block_drop.py", ("t_end=1.0",), True, 2 * math.sqrt(2 * G * 0.4), "2 x free fall from the block top"),
+        "block_drop.py", ("t_end=1.0", "wall_height=1.8"), True, 2 * math.sqrt(2 * G * 0.4),
+        "2 x free fall from the block top"),
     "particles_closer_than_half_l0": HardCase(
         "hydrostatic.py", ("close_pairs=4", "t_end=0.5", "collision=true", "time_step_guard=adapt"), True,
         0.5 * 15.0, "half the sound speed", starts_compressed=True),

@@ -3,7 +3,7 @@
 Tailwater by default 15.0 cm, reached by moving the weir crest during spin-up from a pool started
 at 18 cm. The experiment's undular tailwater, 13.87 cm (--set h_out=0.1387), gives a transitional
 flow in tmps at l0 = 5 mm, lowered to from above or raised to from below alike; 15 cm is the
-nearest level of the regime map (docs/regimes.md) where the undular jump forms, on both of its
+nearest level of the regime map (docs/flume.md) where the undular jump forms, on both of its
 branches, and from empty and low pools alike. There the bed flow's reversal is weak and single
 windows flip between undular and transitional, so the scene observes ten 1 s windows. The paper's
 own simulation ran at 11.02 cm (--set h_out=0.1102), where tmps forms a plunging jet.

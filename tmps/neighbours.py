@@ -34,7 +34,7 @@ from tmps.geometry import Box
 from tmps.kinds import Kind
 from tmps.runtime import serialize_light_loops
 
-FLUID, DUMMY, INFLOW = int(Kind.FLUID), int(Kind.DUMMY), int(Kind.INFLOW)
+FLUID, WALL, DUMMY, INFLOW = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.INFLOW)
 GROWTH = 1.25  # a list that overflows grows to this times the longest list found
 
 
@@ -73,8 +73,9 @@ def lattice_neighbours(radius_over_l0: float) -> int:
 @ti.data_oriented
 class NeighbourGrid:
     def __init__(self, domain: Box, re: float, capacity: int, skin: float = 0.0, cells_per_radius: int = 2,
-                 periodic_x: bool = False, list_width: int = 0):
+                 periodic_x: bool = False, list_width: int = 0, moving_walls: bool = False):
         self.skin = float(skin)
+        self.moving_walls = bool(moving_walls)  # WALL and DUMMY particles move too (rigid bodies)
         self.radius2 = (float(re) + self.skin) ** 2  # listed: closer than r_e + skin
         # Cells of (r_e + skin) / k, searched k cells either way: a (2k + 1)^2-cell window spans
         # (2 + 1/k) (r_e + skin) across, so k = 2 visits 31% fewer candidates than k = 1.
@@ -305,10 +306,13 @@ class NeighbourGrid:
     @ti.func
     def move_of(self, particles: ti.template(), i):
         """Particle i's distance from where the lists saw it, if it is of a kind that moves (FLUID or
-        INFLOW); 0 otherwise."""
+        INFLOW, and WALL and DUMMY with ``moving_walls``); 0 otherwise."""
         k = particles[i].kind
         d = 0.0
-        if k == FLUID or k == INFLOW:
+        moves = (k == FLUID) | (k == INFLOW)
+        if ti.static(self.moving_walls):
+            moves |= (k == WALL) | (k == DUMMY)
+        if moves:
             d = (particles[i].x - self.x_ref[i]).norm()
         return d
 

@@ -138,6 +138,7 @@ class Scene:
     probes: tuple = ()  # tmps.probes.Probe objects: interval, sample(sim, snapshot), finish(sim) -> write(out_dir) -> dict
     capacity: typing.Optional[int] = None  # particle slots; default: the initial count
     solids: tuple = ()  # Boxes of solid (walls, step, weir): no fluid belongs inside
+    fluid_removed_at_start: int = 0  # fluid particles the scene removed before the run (inside its bodies)
 
     def __post_init__(self):
         unknown = [e for e in self.effects if not isinstance(e, Effect)]
@@ -161,7 +162,7 @@ class Scene:
 
     def describe(self) -> dict:
         return {"scene": self.name, "params": asdict(self.params), "physics": asdict(self.physics),
-                "effects": self.effect_names}
+                "effects": self.effect_names, "fluid_removed_at_start": self.fluid_removed_at_start}
 
 
 def _field_type(params_cls, name):

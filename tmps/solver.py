@@ -45,7 +45,7 @@ DIM = 2
 SKIN_OVER_L0 = 0.5  # neighbour-list skin, in units of l0: lists hold while moves stay below half of it
 PARKED_Y = 1.0e5  # where a removed particle waits for the next build [m]: beyond every r_e + skin
 HOST_HOOKS = (("before_predict", "before the prediction"), ("after_predict", "after the prediction"), ("at_rstar", "at r*"),
-              ("after_pressure", "after the pressure"))  # the effects' host code in the step, and where it runs
+              ("after_pressure", "after the pressure"), ("after_correct", "after the correction"))  # the effects' host code in the step, and where it runs
 
 FLUID, WALL, DUMMY, INFLOW, VACANT = (int(k) for k in (Kind.FLUID, Kind.WALL, Kind.DUMMY, Kind.INFLOW,
                                                        Kind.VACANT))
@@ -115,7 +115,7 @@ class Solver:
             **{hook: [getattr(rt, hook) for rt in self.runtimes_with(hook)] for hook, _ in HOST_HOOKS})
         # The whole step runs in one launch (``_whole_step``) when no effect acts on the host inside
         # it: none at r* or after the pressure, and none after the prediction in this step.
-        self.at_once = not (self.stages.at_rstar or self.stages.after_pressure)
+        self.at_once = not (self.stages.at_rstar or self.stages.after_pressure or self.stages.after_correct)
         self.after_predict_due = [rt.after_predict_due for rt in self.runtimes_with("after_predict")]
         self.whole_steps = 0  # steps run in one launch
         self.rebuilt_at_once = 0  # steps run in two: the one-launch step, then the lists built at r* and the rest of it
@@ -371,6 +371,9 @@ class Solver:
             hook()
         # 3. <grad P> (3); 4. u^{n+1} = u* - dt / rho0 <grad P>, r^{n+1} = r* + dt (u^{n+1} - u*)
         self._move = st.correct(self.grid.lists)
+        for hook in st.after_correct:
+            if hook():  # it moved particles (rigid bodies to their new pose)
+                self._move = self.grid.largest_move(self.state)
         self._end_step()
 
     def one_launch_due(self) -> bool:

@@ -25,7 +25,9 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
   pressure (10), (9), before the pressure gradient (3) (e.g. a pressure smoothing);
 - ``corrected_particle(i, pressure_acceleration)``: ``ti.func``, inside the correction kernel, for
   every fluid particle after u^{n+1}, r^{n+1};
-- ``end_of_step()``: ``ti.func``, once at the end of the correction kernel (runs serially).
+- ``end_of_step()``: ``ti.func``, once at the end of the correction kernel (runs serially);
+- ``after_correct()``: host code after the correction kernel, at r^{n+1}; returns True if it moved
+  particles (e.g. rigid bodies moved to their new pose).
 
 and for the run around the step: ``export_state()`` / ``import_state(data)`` (checkpoints) and
 ``figures()`` (summary.json).
@@ -141,6 +143,7 @@ class EffectRuntime:
     after_pressure = None
     corrected_particle = None
     end_of_step = None
+    after_correct = None
 
     def __init__(self, record, solver):
         self.record, self.solver = record, solver

@@ -1,0 +1,55 @@
+"""A rigid box (or disc) in still water in a closed tank: it floats at its draft, sinks or stays put.
+
+The body is a rigid-body effect (tmps/effects/bodies.py): the water's pressure and viscous forces
+move it, it touches the tank's floor and walls by contact. A box of density rho_b floats with its
+draft rho_b / rho_water of its height; a box heavier than the water rests on the floor. Writes
+bodies.csv (the body's pose, velocity and forces over time) and gauges.csv (the water level at
+15% and 85% of the tank's width).
+"""
+from dataclasses import dataclass
+
+from tmps.effects.bodies import Body, BodyLog, place_bodies
+from tmps.errors import require
+from tmps.flume.gauges import Gauges, flat_bed
+from tmps.geometry import Box, lattice_particles
+from tmps.scene import Physics, Scene, SceneParams
+
+
+@dataclass(frozen=True)
+class Params(SceneParams):
+    depth: float = 0.16  # water depth [m]
+    width: float = 0.32  # tank width [m]
+    wall_height: float = 0.3  # [m]
+    body_shape: str = "rectangle"  # rectangle or disc
+    body_width: float = 0.08  # [m]
+    body_height: float = 0.04  # [m]
+    body_radius: float = 0.03  # [m], for a disc
+    body_density: float = 500.0  # [kg/m^3]
+    body_x: float = 0.16  # centre [m]
+    body_y: float = 0.16  # centre [m]; default: floating with its top half out
+    body_angle: float = 0.0  # [rad]
+    t_end: float = 2.0
+    speed_max: float = 0.3
+
+    def __post_init__(self):
+        super().__post_init__()
+        require(self.depth >= 2 * self.l0, "depth", self.depth, f"water depth must be >= 2 l0 = {2 * self.l0} m")
+        require(self.width >= 4 * self.l0, "width", self.width, f"tank width must be >= 4 l0 = {4 * self.l0} m")
+        require(self.wall_height > self.depth, "wall_height", self.wall_height, "must be above the water")
+
+    def body(self) -> Body:
+        return Body(self.body_shape, self.body_density, self.body_x, self.body_y, width=self.body_width,
+                    height=self.body_height, radius=self.body_radius, angle=self.body_angle)
+
+
+def build(p: Params) -> Scene:
+    physics = Physics.from_params(p, u_max=(2 * p.g * p.depth) ** 0.5)
+    t = physics.wall_thickness
+    solids = [Box(-t, -t, p.width + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(p.width, -t, p.width + t, p.wall_height)]
+    bounds = Box(-t, -t, p.width + t, p.wall_height)
+    water = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
+    particles, bodies, displaced = place_bodies(water, [p.body()], solids, p, physics.dummy_layers)
+    return Scene(name="floating_box", params=p, physics=physics, effects=p.effects(bodies), particles=particles,
+                 domain=Box(bounds.x0 - 2 * p.l0, bounds.y0 - 2 * p.l0, bounds.x1 + 2 * p.l0, bounds.y1 + 0.3),
+                 view=bounds, solids=tuple(solids), fluid_removed_at_start=displaced,
+                 probes=(BodyLog(), Gauges([0.15 * p.width, 0.85 * p.width], [], physics, bed_at=flat_bed)))

@@ -1,0 +1,207 @@
+"""Rigid bodies that the flow moves (tmps/effects/bodies.py): momentum between water and body,
+rigidity, buoyancy at two spacings, sinking and resting, contact with friction."""
+import numpy as np
+import pytest
+
+import tmps
+from conftest import SCENES
+from tmps.effects.bodies import Body, place_bodies
+from tmps.errors import InputError
+from tmps.geometry import Box, lattice_particles
+from tmps.kinds import Kind
+from tmps.scene import Physics, Scene, SceneParams
+from tmps.solver import Solver
+
+
+def free_blob_with_a_body(l0=0.01, body_speed=0.5, fp64=False):
+    """A square of water in no gravity and no walls with a box inside it thrown sideways: only water
+    and body act on each other."""
+    p = SceneParams(l0=l0, g=0.0, viscosity=True, nu=1e-3, dt=1e-4)
+    water = Box(0.0, 0.0, 0.3, 0.3)
+    particles = lattice_particles(l0, p.re_over_l0, water, [water], [])
+    physics = Physics.from_params(p, u_max=1.0)
+    body = Body("rectangle", 700.0, 0.15, 0.15, width=0.06, height=0.04, u=body_speed, omega=2.0)
+    particles, record, removed = place_bodies(particles, [body], [], p, physics.dummy_layers)
+    scene = Scene(name="blob", params=p, physics=physics, effects=p.effects(record), particles=particles,
+                  domain=water.grown(0.2), view=water, fluid_removed_at_start=removed)
+    return scene, record
+
+
+def momentum(solver, runtime, record):
+    snap = solver.state.snapshot()
+    fluid = snap["kind"] == Kind.FLUID
+    m = solver.physics.rho * solver.physics.l0 ** 2
+    mass, _ = record.mass_and_inertia(record.bodies[0])
+    return m * snap["v"][fluid].astype(np.float64).sum(0) + mass * runtime.state()["v"][0].astype(np.float64)
+
+
+def test_water_and_body_exchange_momentum_and_the_body_keeps_its_shape():
+    scene, record = free_blob_with_a_body()
+    assert scene.fluid_removed_at_start == 24  # 6 x 4 nodes of 1 cm
+    solver = Solver(scene)
+    runtime = solver.runtime("bodies")
+    p0 = momentum(solver, runtime, record)
+    mass, _ = record.mass_and_inertia(record.bodies[0])
+    ids = np.arange(record.first_id, record.first_id + runtime.n_particles)
+
+    def body_positions():
+        s = solver.state.snapshot()
+        order = np.argsort(s["id"])
+        return s["x"][order][np.isin(s["id"][order], ids)].astype(np.float64)
+
+    start = body_positions()
+    for _ in range(300):
+        solver.step()
+    p1 = momentum(solver, runtime, record)
+    v_body = runtime.state()["v"][0]
+    assert v_body[0] < 0.45  # the water has braked it
+    lost = mass * (0.5 - v_body[0])
+    assert lost > 0.05 * mass * 0.5
+    # what the body lost, the water gained: the total is kept to round-off (f32 sums over ~900 particles)
+    assert np.abs(p1 - p0).max() < 2e-3 * lost, (p0, p1, lost)
+    end = body_positions()
+    d0 = np.linalg.norm(start[:, None] - start[None], axis=-1)
+    d1 = np.linalg.norm(end[:, None] - end[None], axis=-1)
+    assert np.abs(d1 - d0).max() < 1e-5  # rigid: every distance kept (f32 positions of ~0.2 m)
+    assert runtime.state()["theta"][0] != 0.0
+
+
+def run_box(tmp_path, density, l0, t_end=2.0, **sets):
+    """A 10 x 5 cm box in a tank 0.3 m wide, 0.12 m deep, started with its centre at the surface."""
+    dt = 1e-4 * l0 / 0.005  # c dt / l0 as at 5 mm
+    values = dict(l0=l0, dt=dt, t_end=t_end, body_density=density, width=0.3, depth=0.12, body_width=0.1,
+                  body_height=0.05, body_x=0.15, body_y=0.12)
+    values.update(sets)
+    return tmps.run(SCENES / "floating_box.py", out=tmp_path, **values)
+
+
+def late_means(result, t_from):
+    """The body's mean centre height and the water level (the tank's two gauges) after t_from."""
+    body, gauges = result.table("bodies.csv"), result.table("gauges.csv")
+    late, glate = body["t_s"] >= t_from, gauges["t_s"] >= t_from
+    levels = [np.nanmean(gauges[name][glate]) for name in gauges.dtype.names if name.startswith("level")]
+    return body, late, float(body["y_m"][late].mean()), float(np.mean(levels))
+
+
+def draft_of(tmp_path, density, l0):
+    result = run_box(tmp_path, density, l0)
+    assert result.status == "finished"
+    body, late, y, level = late_means(result, 1.0)
+    assert body["y_m"][late].std() < 0.1 * l0  # at rest
+    assert result.probes["bodies_largest_overlap_over_l0"] == 0.0  # it never touched the floor or walls
+    return level - (y - 0.025)
+
+
+@pytest.mark.slow  # 15-20 s each
+@pytest.mark.parametrize("density", [500.0, 800.0])
+def test_a_box_floats_at_its_draft(tmp_path, density):
+    """Draft rho_b / rho_w of the height, to within 5%, measured against the water level of the
+    tank's gauges: at l0 = 5 mm 0.996 (500 kg/m^3) and 0.984 (800) of it."""
+    draft = draft_of(tmp_path, density, 0.005)
+    assert draft == pytest.approx(density / 1000.0 * 0.05, rel=0.05)
+
+
+@pytest.mark.slow  # about a minute each
+@pytest.mark.parametrize("density", [500.0, 800.0])
+def test_the_draft_holds_at_half_the_spacing(tmp_path, density):
+    """At l0 = 2.5 mm: 0.994 and 0.989 of rho_b / rho_w h; the buoyancy does not drift with l0."""
+    fine = draft_of(tmp_path, density, 0.0025)
+    assert fine == pytest.approx(density / 1000.0 * 0.05, rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the box hovers: after its plunge a 1,200 kg/m^3 box sinks at about 1 cm/s with "
+                   "the water's force at 1.01-1.02 of its weight (l0 = 5 and 2.5 mm alike); see docs/bodies.md")
+def test_a_box_heavier_than_water_sinks_and_rests_on_the_floor(tmp_path):
+    result = run_box(tmp_path, 1200.0, 0.005, t_end=2.0)
+    body, late, y, _ = late_means(result, 1.5)
+    assert y - 0.025 == pytest.approx(0.0, abs=0.01 * 0.005)  # on the floor, within the allowed overlap
+    assert np.abs(body["v_m_per_s"][late]).max() < 1e-3 and np.abs(body["u_m_per_s"][late]).max() < 1e-3
+    assert np.abs(body["theta_rad"][late]).max() < 0.01
+    # the floor carries the weight less the buoyancy: (1200 - 1000) g V
+    carried = body["contact_fy_N_per_m"][late].mean()
+    assert carried == pytest.approx(200.0 * 9.81 * 0.1 * 0.05, rel=0.1)
+    assert result.probes["bodies_largest_overlap_over_l0"] < 0.01
+
+
+@pytest.mark.slow  # 40 s
+def test_a_body_as_dense_as_water_stays_where_it_was_put(tmp_path):
+    result = run_box(tmp_path, 1000.0, 0.005, t_end=1.5, body_y=0.06)
+    body, _, _, _ = late_means(result, 0.0)
+    drift = np.hypot(body["x_m"] - 0.15, body["y_m"] - 0.06).max()
+    assert drift < 0.5 * 0.005, drift
+
+
+def test_fluid_inside_a_body_is_removed_and_counted_and_bad_bodies_are_refused():
+    scene = tmps.load(SCENES / "floating_box.py", l0=0.005, width=0.3, depth=0.12, body_width=0.1, body_height=0.05,
+                      body_x=0.15, body_y=0.12)
+    assert scene.fluid_removed_at_start == 20 * 5  # the box's lower half, 20 x 5 nodes of 5 mm
+    for changes, name in ((dict(body_width=0.005), "width"), (dict(body_height=-0.05), "height"),
+                          (dict(body_density=0.0), "density"), (dict(body_y=0.01), "overlaps a fixed solid"),
+                          (dict(body_width=0.0123), "whole number"), (dict(body_shape="cube"), "shape")):
+        with pytest.raises(InputError, match=name):
+            tmps.load(SCENES / "floating_box.py", l0=0.005, **changes)
+    p = SceneParams(l0=0.01)
+    water = Box(0.0, 0.0, 0.3, 0.3)
+    particles = lattice_particles(0.01, p.re_over_l0, water, [water], [])
+    boxes = [Body("rectangle", 500.0, 0.1, 0.1, width=0.06, height=0.04),
+             Body("disc", 500.0, 0.14, 0.1, radius=0.02)]
+    with pytest.raises(InputError, match="overlaps body 0"):
+        place_bodies(particles, boxes, [], p, 2)
+    touching = [boxes[0], Body("rectangle", 500.0, 0.16, 0.1, width=0.06, height=0.04)]  # edge to edge
+    assert place_bodies(particles, touching, [], p, 2)[1].bodies == tuple(touching)
+
+
+def dry_scene(bodies, l0=0.01, **params):
+    """Bodies on a floor in air (no water): contact alone."""
+    p = SceneParams(l0=l0, viscosity=False, **params)
+    physics = Physics.from_params(p, u_max=2.0)
+    t = physics.wall_thickness
+    floor = Box(-0.5, -t, 0.5, 0.0)
+    base = lattice_particles(l0, p.re_over_l0, Box(-0.5, -t, 0.5, 0.3), [], [floor])
+    particles, record, _ = place_bodies(base, bodies, [floor], p, physics.dummy_layers)
+    return Scene(name="dry", params=p, physics=physics, effects=p.effects(record), particles=particles,
+                 domain=Box(-0.6, -0.1, 0.6, 0.5), view=Box(-0.5, -t, 0.5, 0.3), solids=(floor,))
+
+
+def run_dry(scene, seconds):
+    solver = Solver(scene)
+    runtime = solver.runtime("bodies")
+    while solver.time < seconds - 1e-9:
+        solver.step()
+    return solver, runtime
+
+
+@pytest.mark.parametrize("l0", [0.01, 0.005])
+def test_friction_holds_below_mu_g_and_slides_at_a_minus_mu_g_whatever_the_spacing(l0):
+    """A block on the floor under a sideways body force g_x: it sticks while g_x < mu g (0.6 g here),
+    and slides with g_x - mu g beyond it, the same at 10 and 5 mm."""
+    block = [Body("rectangle", 2300.0, 0.0, 0.015, width=0.04, height=0.03)]
+    solver, runtime = run_dry(dry_scene(block, l0=l0, g_x=0.5 * 9.81, dt=2e-4), 0.2)
+    held = runtime.state()["x"][0][0]
+    while solver.time < 0.4 - 1e-9:
+        solver.step()
+    s = runtime.state()
+    # stuck: only the tangential springs' give (m g_x / k_t, 0.002 l0 at 10 mm), and no creep
+    assert abs(s["x"][0][0]) < 0.01 * l0 and abs(s["x"][0][0] - held) < 1e-4 * l0 and abs(s["v"][0][0]) < 1e-4
+    assert runtime.largest_overlap[None] < 0.01 * l0
+    solver, runtime = run_dry(dry_scene(block, l0=l0, g_x=0.8 * 9.81, dt=2e-4), 0.4)
+    s = runtime.state()
+    t = solver.time
+    expected = 0.5 * (0.8 - 0.6) * 9.81 * t * t
+    assert s["x"][0][0] == pytest.approx(expected, rel=0.02)
+    assert s["v"][0][0] == pytest.approx((0.8 - 0.6) * 9.81 * t, rel=0.02)
+    assert abs(s["theta"][0]) < 1e-3  # slides flat: it does not tip (g_x / g < width / height)
+
+
+def test_a_block_stacked_on_another_rests_on_it():
+    blocks = [Body("rectangle", 2300.0, 0.0, 0.015, width=0.04, height=0.03),
+              Body("rectangle", 2300.0, 0.005, 0.045, width=0.04, height=0.03)]
+    solver, runtime = run_dry(dry_scene(blocks, dt=2e-4), 0.5)
+    s = runtime.state()
+    assert s["x"][1][1] == pytest.approx(0.045, abs=1e-4) and s["x"][0][1] == pytest.approx(0.015, abs=1e-4)
+    assert np.abs(s["v"]).max() < 1e-3 and np.abs(s["theta"]).max() < 1e-3
+    weight = 2300.0 * 0.04 * 0.03 * 9.81
+    assert s["f_contact"][0][1] == pytest.approx(weight, rel=0.02)  # the floor's push less the top block's
+    assert s["f_contact"][1][1] == pytest.approx(weight, rel=0.02)
+    assert runtime.largest_overlap[None] < 0.01 * 0.01

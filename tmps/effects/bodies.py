@@ -1,0 +1,632 @@
+"""Rigid bodies that the flow moves: blocks (rectangles) and discs, with contact between them and
+with the fixed solids.
+
+The coupling is the passively moving solid of Koshizuka, Nobe & Oka (1998) in the explicit form of
+DualSPHysics' floating bodies (after Monaghan, Kos & Issa 2003): a body is a set of particles on the
+lattice of spacing l0. Its outer layer is WALL particles, which carry a pressure of their own (9)
+and push the water by the pressure gradient (3) and the viscous term (4) as the paper's fixed wall
+particles do, with the body's velocity at their place; the next ``dummy_layers`` layers are DUMMY
+particles, which complete the number density (10). The water's force and torque on a body are the
+sums over its WALL particles of the reactions of (3) and (4): the same pair terms as the water's,
+with the opposite sign, so that what the water gains the body loses (momentum is conserved to
+round-off). The viscous reaction is summed at r^n before the prediction, the pressure reaction at
+r* after the pressure, over the same pairs as the water's sums.
+
+After the correction each body moves as a rigid body in x, y and theta (symplectic Euler), under
+the water's force, its weight and the contact forces; its particles are then placed from its pose,
+x = X + R(theta) offset, with velocity V + omega x (x - X), so that the body keeps its shape exactly
+(to round-off). Mass and moment of inertia come from its lattice nodes and density (every node of
+the shape, the deeper ones that need no particle included).
+
+Contact: a normal spring-dashpot with Coulomb friction and a tangential spring for sticking
+(Cundall & Strack 1979), on the bodies' geometric shapes (a block's corners against the other
+shape, a disc's nearest point), against each other and against the scene's fixed solids (boxes).
+The normal stiffness gives the stated allowed overlap (``overlap`` l0) under ten times the
+heaviest body's weight in air: k_n = 10 M_max g / (overlap l0) per unit width (g = 9.81 m/s^2 if
+the scene has no gravity); k_t = 2/7 k_n; the damping gives the restitution coefficient e of a
+head-on impact (ratio zeta = -ln e / sqrt(pi^2 + ln^2 e) of the critical damping). Contact is
+sub-stepped inside the fluid's dt, with at most a twentieth of the lightest body's contact period
+2 pi sqrt(M_min / k_n) per sub-step. A contact sticks while its tangential force is below mu times
+its normal force, and slides at mu times it otherwise. Because contact acts on the shapes, not on
+particles, friction and overlap do not depend on the particle spacing.
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import taichi as ti
+
+from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
+from tmps.errors import require
+from tmps.kinds import Kind
+from tmps.weights import w
+
+FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.VACANT)
+RECTANGLE, DISC = 0, 1
+SHAPES = ("rectangle", "disc")
+LOAD_FACTOR = 10.0  # the allowed overlap holds under this many times the heaviest body's weight
+SUBSTEPS_PER_PERIOD = 20  # contact sub-steps per contact period, at least
+G_REFERENCE = 9.81  # for the stiffness where the scene has no gravity [m/s^2]
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: a rectangle (``width`` x ``height``) or a disc (``radius``), of ``density``,
+    centred at (x, y) and turned by ``angle`` (radians, anticlockwise)."""
+
+    shape: str
+    density: float  # [kg/m^3]
+    x: float  # centre [m]
+    y: float
+    width: float = 0.0  # rectangle [m]
+    height: float = 0.0
+    radius: float = 0.0  # disc [m]
+    angle: float = 0.0  # [rad]
+    u: float = 0.0  # initial velocity [m/s]
+    v: float = 0.0
+    omega: float = 0.0  # initial angular velocity [rad/s]
+
+    def check(self, l0: float, name: str = "body") -> None:
+        require(self.shape in SHAPES, f"{name} shape", self.shape, "must be rectangle or disc")
+        require(math.isfinite(self.density) and self.density > 0, f"{name} density", self.density,
+                "must be > 0 kg/m^3")
+        for label, value in (("x", self.x), ("y", self.y), ("angle", self.angle), ("u", self.u), ("v", self.v),
+                             ("omega", self.omega)):
+            require(math.isfinite(value), f"{name} {label}", value, "must be a finite number")
+        if self.shape == "rectangle":
+            for label, size in (("width", self.width), ("height", self.height)):
+                require(math.isfinite(size) and size >= 2 * l0 - 1e-12, f"{name} {label}", size,
+                        f"must be at least 2 l0 = {2 * l0:g} m")
+                cells = size / l0
+                require(abs(cells - round(cells)) < 1e-6, f"{name} {label}", size,
+                        f"must be a whole number of particle spacings (l0 = {l0:g} m)")
+        else:
+            require(math.isfinite(self.radius) and self.radius >= l0 - 1e-12, f"{name} radius", self.radius,
+                    f"must be at least l0 = {l0:g} m (a disc at least 2 l0 across)")
+
+    @property
+    def half(self) -> tuple:
+        """Half sizes of the shape's bounding box in the body's frame [m]."""
+        return (0.5 * self.width, 0.5 * self.height) if self.shape == "rectangle" else (self.radius, self.radius)
+
+    def nodes(self, l0: float):
+        """The lattice nodes of the shape in the body's frame, and each node's Chebyshev depth from
+        the outside (1 on the outer layer)."""
+        if self.shape == "rectangle":
+            cols, rows = int(round(self.width / l0)), int(round(self.height / l0))
+            i, j = np.meshgrid(np.arange(cols), np.arange(rows), indexing="ij")
+            offsets = np.stack([(i + 0.5) * l0 - 0.5 * cols * l0, (j + 0.5) * l0 - 0.5 * rows * l0], -1)
+            depth = np.minimum(np.minimum(i + 1, cols - i), np.minimum(j + 1, rows - j))
+            return offsets.reshape(-1, 2), depth.ravel()
+        n = int(math.ceil(self.radius / l0))
+        i, j = np.meshgrid(np.arange(-n, n), np.arange(-n, n), indexing="ij")
+        centres = np.stack([(i + 0.5) * l0, (j + 0.5) * l0], -1)
+        inside = np.hypot(centres[..., 0], centres[..., 1]) < self.radius
+        depth = np.where(inside, 0, -1)
+        reached = ~inside
+        layer = 0
+        while (depth == 0).any():
+            layer += 1
+            padded = np.pad(reached, 1, constant_values=True)
+            near = np.zeros_like(reached)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    near |= padded[1 + di:padded.shape[0] - 1 + di, 1 + dj:padded.shape[1] - 1 + dj]
+            new = near & inside & (depth == 0)
+            depth[new] = layer
+            reached |= new
+        return centres[inside], depth[inside]
+
+    def rotation(self) -> np.ndarray:
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        return np.array([[c, -s], [s, c]])
+
+    def corners(self) -> np.ndarray:
+        hx, hy = self.half
+        return np.array([self.x, self.y]) + np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ self.rotation().T
+
+    def contains(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Points strictly inside the shape grown by ``margin``."""
+        local = (np.asarray(points, float) - [self.x, self.y]) @ self.rotation()
+        if self.shape == "disc":
+            return np.hypot(local[:, 0], local[:, 1]) < self.radius + margin
+        hx, hy = self.half
+        return (np.abs(local[:, 0]) < hx + margin) & (np.abs(local[:, 1]) < hy + margin)
+
+
+def _overlap(a: Body, b: Body, tolerance: float) -> bool:
+    """True if the two shapes overlap by more than ``tolerance`` (touching is allowed)."""
+    if a.shape == "disc" and b.shape == "disc":
+        return math.hypot(a.x - b.x, a.y - b.y) < a.radius + b.radius - tolerance
+    if a.shape == "disc" or b.shape == "disc":
+        disc, rect = (a, b) if a.shape == "disc" else (b, a)
+        local = (np.array([disc.x, disc.y]) - [rect.x, rect.y]) @ rect.rotation()
+        hx, hy = rect.half
+        nearest = np.clip(local, [-hx, -hy], [hx, hy])
+        inside = abs(local[0]) < hx and abs(local[1]) < hy
+        return inside or float(np.hypot(*(local - nearest))) < disc.radius - tolerance
+    for first, second in ((a, b), (b, a)):  # separating axes: the edges' normals of both rectangles
+        for axis in first.rotation().T:
+            pa, pb = first.corners() @ axis, second.corners() @ axis
+            if pa.max() <= pb.min() + tolerance or pb.max() <= pa.min() + tolerance:
+                return False
+    return True
+
+
+def box_body(box) -> Body:
+    """A fixed solid (tmps.geometry.Box) as a rectangle, for the contact tests."""
+    return Body("rectangle", 1.0, 0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1), box.width, box.height)
+
+
+@dataclass(frozen=True)
+class RigidBodies(Effect):
+    """The scene's bodies, whose particles are the ids first_id, first_id + 1, ... body by body, in
+    the order of ``Body.nodes`` (outer layers only); ``obstacles`` are the fixed solids they touch."""
+
+    name = "bodies"
+    step_order = 90  # its pressure reaction after every other effect that sets the pressure
+    parameters = (
+        Parameter("body_friction", float, 0.6, "the bodies' Coulomb friction coefficient", field="friction", low=0,
+                  high=2),
+        Parameter("body_restitution", float, 0.2, "the bodies' restitution coefficient", field="restitution", low=0,
+                  high=1, open_low=True),
+        Parameter("body_overlap", float, 0.01, "the contacts' allowed overlap under ten times a body's weight, in l0",
+                  field="overlap", low=0, high=0.5, open_low=True),
+    )
+    bodies: tuple = ()
+    obstacles: tuple = ()  # tmps.geometry.Box
+    first_id: int = 0
+    l0: float = 0.005
+    layers: int = 3  # WALL layer and dummy layers
+    friction: float = 0.6
+    restitution: float = 0.2
+    overlap: float = 0.01
+
+    def grid_options(self) -> dict:
+        return {"moving_walls": True}  # the bodies' WALL and DUMMY particles move: the lists must see it
+
+    def particles_of(self, body: Body):
+        """A body's particles: offsets in its frame and kinds (the outer ``layers`` layers of its nodes)."""
+        offsets, depth = body.nodes(self.l0)
+        keep = depth <= self.layers
+        kinds = np.where(depth[keep] == 1, Kind.WALL, Kind.DUMMY).astype(np.int32)
+        return offsets[keep], kinds
+
+    def mass_and_inertia(self, body: Body) -> tuple:
+        """Mass and moment of inertia about the centre per unit width, from every node of the shape."""
+        offsets, _ = body.nodes(self.l0)
+        m = body.density * self.l0 ** 2
+        return m * len(offsets), m * float(np.sum(offsets ** 2) + len(offsets) * self.l0 ** 2 / 6.0)
+
+
+def place_bodies(particles, bodies, obstacles, p, dummy_layers: int):
+    """The scene's particles with each body's particles appended and the fluid in the way removed,
+    the RigidBodies record, and how many fluid particles were removed. Bad bodies (too small, of no
+    density, overlapping a solid or each other) are an InputError naming the body."""
+    l0 = p.l0
+    bodies = tuple(bodies)
+    require(len(bodies) > 0, "bodies", bodies, "name at least one body")
+    for k, body in enumerate(bodies):
+        body.check(l0, f"body {k}")
+        for box in obstacles:
+            require(not _overlap(body, box_body(box), 1e-9 * l0), f"body {k}", body,
+                    f"overlaps a fixed solid ({box})")
+        for other in range(k):
+            require(not _overlap(body, bodies[other], 1e-9 * l0), f"body {k}", body, f"overlaps body {other}")
+    from tmps.geometry import ParticleSet
+
+    fluid = (particles.kinds == Kind.FLUID) | (particles.kinds == Kind.INFLOW)
+    keep = np.ones(len(particles), bool)
+    record = RigidBodies(bodies=bodies, obstacles=tuple(obstacles), first_id=0, l0=l0, layers=1 + dummy_layers,
+                         friction=p.body_friction, restitution=p.body_restitution, overlap=p.body_overlap)
+    positions, kinds, velocities = [], [], []
+    for body in bodies:
+        offsets, body_kinds = record.particles_of(body)
+        world = np.array([body.x, body.y]) + offsets @ body.rotation().T
+        keep &= ~(fluid & body.contains(particles.positions, margin=0.25 * l0))
+        positions.append(world)
+        kinds.append(body_kinds)
+        arm = world - [body.x, body.y]
+        velocities.append(np.stack([body.u - body.omega * arm[:, 1], body.v + body.omega * arm[:, 0]], -1))
+    removed = int(np.count_nonzero(~keep))
+    base = int(np.count_nonzero(keep))
+    out = ParticleSet(np.concatenate([particles.positions[keep]] + positions),
+                      np.concatenate([particles.velocities[keep]] + velocities),
+                      np.concatenate([particles.kinds[keep]] + kinds).astype(np.int32))
+    from dataclasses import replace
+
+    return out, replace(record, first_id=base), removed
+
+
+@ti.func
+def _rotate(v, c, s):
+    return ti.math.vec2(c * v.x - s * v.y, s * v.x + c * v.y)
+
+
+@ti.func
+def _cross(a, b):
+    return a.x * b.y - a.y * b.x
+
+
+@ti.func
+def _spin(omega, r):
+    """omega x r in the plane."""
+    return ti.math.vec2(-omega * r.y, omega * r.x)
+
+
+@carried_by(RigidBodies)
+@ti.data_oriented
+class RigidBodiesRuntime(EffectRuntime):
+    def __init__(self, record, solver):
+        super().__init__(record, solver)
+        ph = solver.physics
+        bodies = record.bodies
+        self.n_bodies = nb = len(bodies)
+        shapes = list(bodies) + [box_body(box) for box in record.obstacles]
+        self.n_shapes = ns = len(shapes)
+        offsets, owners = [], []
+        for b, body in enumerate(bodies):
+            o, _ = record.particles_of(body)
+            offsets.append(o)
+            owners.append(np.full(len(o), b, np.int32))
+        offsets = np.concatenate(offsets) if offsets else np.zeros((0, 2))
+        self.n_particles = npart = len(offsets)
+        self.first_id = int(record.first_id)
+        masses = [record.mass_and_inertia(body) for body in bodies]
+        self.masses = np.array([m for m, _ in masses])
+        m_max, m_min = float(self.masses.max()), float(self.masses.min())
+        g_ref = math.hypot(*solver.g) if solver.gravity else 0.0
+        self.k_n = LOAD_FACTOR * m_max * (g_ref if g_ref > 0 else G_REFERENCE) / (record.overlap * record.l0)
+        self.k_t = 2.0 / 7.0 * self.k_n
+        log_e = math.log(record.restitution)
+        self.zeta = -log_e / math.sqrt(math.pi ** 2 + log_e ** 2)
+        self.h_max = 2.0 * math.pi * math.sqrt(m_min / self.k_n) / SUBSTEPS_PER_PERIOD
+        self.mu = float(record.friction)
+        # body state, dynamic bodies first, then the fixed solids as shapes of infinite mass
+        vec = ti.math.vec2
+        self.x = vec.field(shape=ns)
+        self.theta = ti.field(float, shape=ns)
+        self.v = vec.field(shape=ns)
+        self.omega = ti.field(float, shape=ns)
+        self.inv_mass = ti.field(float, shape=ns)
+        self.inv_inertia = ti.field(float, shape=ns)
+        self.half = vec.field(shape=ns)
+        self.shape = ti.field(ti.i32, shape=ns)
+        self.f_fluid = vec.field(shape=nb)  # the water's force of this step: viscous (4) and pressure (3) reactions
+        self.t_fluid = ti.field(float, shape=nb)
+        self.f_viscous = vec.field(shape=nb)
+        self.t_viscous = ti.field(float, shape=nb)
+        self.f_contact = vec.field(shape=nb)  # contact force and torque, the mean over the step's sub-steps
+        self.t_contact = ti.field(float, shape=nb)
+        self.f_sub = vec.field(shape=ns)  # contact force and torque of one sub-step
+        self.t_sub = ti.field(float, shape=ns)
+        self.xi = vec.field(shape=(ns, 4, ns))  # tangential springs: (vertex owner, vertex, other shape)
+        self.largest_overlap = ti.field(float, shape=())  # the run's deepest contact [m]
+        self.offset = vec.field(shape=max(npart, 1))
+        self.owner = ti.field(ti.i32, shape=max(npart, 1))
+        self.slot = ti.field(ti.i32, shape=max(npart, 1))  # the particle slot of body particle k
+        self.force = vec.field(shape=max(npart, 1))  # each WALL particle's reaction of one pass
+        self._slots_at = None  # the list build the slots were found after
+        self._tables = None  # filled into the fields on first use, after every field of the run is allocated
+        host = {name: np.zeros(ns) for name in ("theta", "omega", "inv_mass", "inv_inertia")}
+        xy, velocity, half, kind = np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros(ns, np.int32)
+        for k, shape in enumerate(shapes):
+            xy[k], half[k], host["theta"][k] = (shape.x, shape.y), shape.half, shape.angle
+            velocity[k], host["omega"][k] = (shape.u, shape.v), shape.omega
+            kind[k] = SHAPES.index(shape.shape)
+            if k < nb:
+                m, inertia = masses[k]
+                host["inv_mass"][k], host["inv_inertia"][k] = 1.0 / m, 1.0 / inertia
+        real = solver.state.numpy_real
+        self._tables = {"x": xy.astype(real), "v": velocity.astype(real), "half": half.astype(real), "shape": kind,
+                        **{name: values.astype(real) for name, values in host.items()}}
+        if npart:
+            self._tables.update(offset=offsets.astype(real), owner=np.concatenate(owners))
+        self.g = tuple(float(a) for a in solver.g) if solver.gravity else (0.0, 0.0)
+        self.viscous = solver.viscosity and not solver.free_slip
+        self.mass_of_water = ph.rho * ph.l0 ** 2  # a particle's mass per unit width
+        self.steps = 0
+
+    # ---- the body particles' slots (the lists' builds reorder the particles) ----
+
+    @ti.kernel
+    def _find_slots(self):
+        for i in range(self.solver.state.n_live[None]):
+            k = self.particles[i].id - self.first_id
+            kind = self.particles[i].kind
+            if 0 <= k < self.n_particles and (kind == WALL or kind == DUMMY):
+                self.slot[k] = i
+
+    def _load(self) -> None:
+        """The bodies' tables and initial poses into their fields, once."""
+        if self._tables is not None:
+            for name, values in self._tables.items():
+                getattr(self, name).from_numpy(values)
+            self._tables = None
+
+    def _slots(self) -> None:
+        self._load()
+        if self._slots_at != self.solver.grid.builds:
+            self._find_slots()
+            self._slots_at = self.solver.grid.builds
+
+    # ---- the water's force: the reactions of (4) and (3) ----
+
+    @ti.func
+    def _viscous_term(self, i, j, rij, r, inv_r):
+        term = ti.math.vec2(0.0)
+        if self.particles[j].kind == FLUID:
+            term = w(r, inv_r, self.solver.re) * (self.particles[j].v - self.particles[i].v)
+            if ti.static(self.solver.viscous_pairs):
+                term *= self.solver.pair_viscosity.pair_viscosity(j, i)  # the water particle's pair, as in (4)
+            else:
+                term *= self.solver.nu
+        return term
+
+    @ti.func
+    def _pressure_term(self, i, j, rij, r, inv_r):
+        term = ti.math.vec2(0.0)
+        if self.particles[j].kind == FLUID:
+            term = self.solver._pressure_gradient_term(i, j, rij, r, inv_r)
+        return term
+
+    @ti.kernel
+    def _react(self, lists: ti.template(), pressure: ti.template(), forces: ti.template(), torques: ti.template()):
+        """Each body WALL particle's reaction to the water (pressure: of (3); else of (4)), summed per
+        body in a fixed order (serially), so that runs repeat bit for bit."""
+        for k in range(self.n_particles):
+            i = self.slot[k]
+            f = ti.math.vec2(0.0)
+            if self.particles[i].kind == WALL:
+                if ti.static(pressure):
+                    s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._pressure_term,
+                                                                       ti.math.vec2(0.0))
+                    f = -(self.mass_of_water / self.solver.rho0) * self.solver.grad_coeff * s  # the water gains the opposite
+                else:
+                    s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._viscous_term,
+                                                                       ti.math.vec2(0.0))
+                    f = self.mass_of_water * self.solver.lap_coeff * s  # the water gains m lap_coeff nu w (v_body - v_water)
+            self.force[k] = f
+        for b in range(self.n_bodies):
+            forces[b] = ti.math.vec2(0.0)
+            torques[b] = 0.0
+        ti.loop_config(serialize=True)
+        for k in range(self.n_particles):
+            b = self.owner[k]
+            forces[b] += self.force[k]
+            torques[b] += _cross(self.particles[self.slot[k]].x - self.x[b], self.force[k])
+
+    def before_predict(self) -> None:
+        self._slots()
+        if self.viscous:
+            self._react(self.solver.grid.lists, False, self.f_viscous, self.t_viscous)
+
+    def after_pressure(self) -> None:
+        self._slots()
+        self._react(self.solver.grid.lists, True, self.f_fluid, self.t_fluid)
+        if self.viscous:
+            self._add_viscous()
+
+    @ti.kernel
+    def _add_viscous(self):
+        for b in range(self.n_bodies):
+            self.f_fluid[b] += self.f_viscous[b]
+            self.t_fluid[b] += self.t_viscous[b]
+
+    # ---- contact and the bodies' motion ----
+
+    @ti.func
+    def _velocity_at(self, s, p):
+        v = ti.math.vec2(0.0)
+        if s < self.n_bodies:
+            v = self.v[s] + _spin(self.omega[s], p - self.x[s])
+        return v
+
+    @ti.func
+    def _apply(self, a, c, vertex, p, n, depth, h):
+        """The contact force at point p between shape a (pushed along +n) and shape c, of overlap ``depth``."""
+        ti.atomic_max(self.largest_overlap[None], depth)
+        v_rel = self._velocity_at(a, p) - self._velocity_at(c, p)
+        m_a = ti.select(a < self.n_bodies, 1.0 / ti.max(self.inv_mass[a], 1e-30), 1e30)
+        m_c = ti.select(c < self.n_bodies, 1.0 / ti.max(self.inv_mass[c], 1e-30), 1e30)
+        m_eff = m_a * m_c / (m_a + m_c)
+        vn = v_rel.dot(n)
+        fn = ti.max(self.k_n * depth - 2.0 * self.zeta * ti.sqrt(m_eff * self.k_n) * vn, 0.0)
+        vt = v_rel - vn * n
+        xi = self.xi[a, vertex, c] + h * vt
+        xi -= xi.dot(n) * n
+        ct = 2.0 * self.zeta * ti.sqrt(m_eff * self.k_t)
+        ft = -self.k_t * xi - ct * vt
+        limit = self.mu * fn
+        if ft.norm() > limit:  # sliding: the spring stretched to where it holds mu fn
+            ft = ft * (limit / ft.norm())
+            xi = -ft / self.k_t
+        self.xi[a, vertex, c] = xi
+        f = fn * n + ft
+        self.f_sub[a] += f
+        self.t_sub[a] += _cross(p - self.x[a], f)
+        self.f_sub[c] -= f
+        self.t_sub[c] -= _cross(p - self.x[c], f)
+
+    @ti.func
+    def _corner(self, s, vertex):
+        signs = ti.math.vec2(ti.select(vertex == 1 or vertex == 2, 1.0, -1.0), ti.select(vertex >= 2, 1.0, -1.0))
+        c, sn = ti.cos(self.theta[s]), ti.sin(self.theta[s])
+        return self.x[s] + _rotate(signs * self.half[s], c, sn)
+
+    @ti.func
+    def _into_rectangle(self, p, c):
+        """(inside, depth, outward normal) of point p against rectangle c: the nearest face."""
+        co, sn = ti.cos(self.theta[c]), ti.sin(self.theta[c])
+        q = _rotate(p - self.x[c], co, -sn)
+        hx, hy = self.half[c].x, self.half[c].y
+        dx, dy = hx - ti.abs(q.x), hy - ti.abs(q.y)
+        inside = (dx > 0.0) & (dy > 0.0)
+        local = ti.math.vec2(ti.select(q.x >= 0.0, 1.0, -1.0), 0.0)
+        depth = dx
+        if dy < dx:
+            local = ti.math.vec2(0.0, ti.select(q.y >= 0.0, 1.0, -1.0))
+            depth = dy
+        return inside, depth, _rotate(local, co, sn)
+
+    @ti.func
+    def _contacts(self, h):
+        for s in range(self.n_shapes):
+            self.f_sub[s] = ti.math.vec2(0.0)
+            self.t_sub[s] = 0.0
+        for a in range(self.n_shapes):
+            for c in range(self.n_shapes):
+                if a != c and (a < self.n_bodies or c < self.n_bodies):
+                    if self.shape[a] == RECTANGLE and self.shape[c] == RECTANGLE:
+                        for vertex in range(4):
+                            p = self._corner(a, vertex)
+                            inside, depth, n = self._into_rectangle(p, c)
+                            if inside:
+                                self._apply(a, c, vertex, p, n, depth, h)
+                            else:
+                                self.xi[a, vertex, c] = ti.math.vec2(0.0)
+                    elif self.shape[a] == DISC and self.shape[c] == RECTANGLE:
+                        centre, radius = self.x[a], self.half[a].x
+                        co, sn = ti.cos(self.theta[c]), ti.sin(self.theta[c])
+                        q = _rotate(centre - self.x[c], co, -sn)
+                        nearest = ti.math.clamp(q, -self.half[c], self.half[c])
+                        d = q - nearest
+                        dist = d.norm()
+                        depth = radius - dist
+                        n = ti.math.vec2(0.0)
+                        if dist > 0.0:
+                            n = _rotate(d / dist, co, sn)
+                        else:  # the centre inside the rectangle
+                            inside, face, n = self._into_rectangle(centre, c)
+                            depth = radius + face
+                        if depth > 0.0:
+                            self._apply(a, c, 0, centre - radius * n, n, depth, h)
+                        else:
+                            self.xi[a, 0, c] = ti.math.vec2(0.0)
+                    elif self.shape[a] == DISC and self.shape[c] == DISC and a < c:
+                        d = self.x[a] - self.x[c]
+                        dist = d.norm()
+                        depth = self.half[a].x + self.half[c].x - dist
+                        if depth > 0.0 and dist > 0.0:
+                            n = d / dist
+                            self._apply(a, c, 0, self.x[c] + (self.half[c].x - 0.5 * depth) * n, n, depth, h)
+                        else:
+                            self.xi[a, 0, c] = ti.math.vec2(0.0)
+
+    @ti.kernel
+    def _advance(self):
+        """The bodies' motion over the step just taken, in sub-steps of at most h_max: contact
+        forces, then V, omega, X, theta by symplectic Euler; the contact force's mean over them."""
+        dt = self.solver.dt_field[None]
+        n_sub = ti.max(1, ti.cast(ti.ceil(dt / self.h_max), ti.i32))
+        h = dt / n_sub
+        for b in range(self.n_bodies):
+            self.f_contact[b] = ti.math.vec2(0.0)
+            self.t_contact[b] = 0.0
+        ti.loop_config(serialize=True)
+        for _ in range(n_sub):
+            self._contacts(h)
+            for b in range(self.n_bodies):
+                acc = (self.f_fluid[b] + self.f_sub[b]) * self.inv_mass[b] + ti.math.vec2(self.g)
+                self.v[b] += h * acc
+                self.omega[b] += h * (self.t_fluid[b] + self.t_sub[b]) * self.inv_inertia[b]
+                self.x[b] += h * self.v[b]
+                self.theta[b] += h * self.omega[b]
+                self.f_contact[b] += self.f_sub[b] / n_sub
+                self.t_contact[b] += self.t_sub[b] / n_sub
+
+    @ti.kernel
+    def _place(self):
+        """Each body particle from its body's pose: x = X + R offset, v = V + omega x (x - X)."""
+        for k in range(self.n_particles):
+            b, i = self.owner[k], self.slot[k]
+            r = _rotate(self.offset[k], ti.cos(self.theta[b]), ti.sin(self.theta[b]))
+            self.particles[i].x = self.x[b] + r
+            self.particles[i].v = self.v[b] + _spin(self.omega[b], r)
+
+    def after_correct(self) -> bool:
+        self._slots()
+        self._advance()
+        self._place()
+        self.steps += 1
+        return True
+
+    # ---- for the run around the step ----
+
+    def state(self) -> dict:
+        """Each body's pose, velocity and the forces of the last step, as numpy arrays."""
+        self._load()
+        nb = self.n_bodies
+        return {"x": self.x.to_numpy()[:nb], "theta": self.theta.to_numpy()[:nb], "v": self.v.to_numpy()[:nb],
+                "omega": self.omega.to_numpy()[:nb], "f_fluid": self.f_fluid.to_numpy(),
+                "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
+                "t_contact": self.t_contact.to_numpy()}
+
+    def export_state(self) -> dict:
+        self._load()
+        return {"x": self.x.to_numpy(), "theta": self.theta.to_numpy(), "v": self.v.to_numpy(),
+                "omega": self.omega.to_numpy(), "xi": self.xi.to_numpy(), "f_fluid": self.f_fluid.to_numpy(),
+                "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
+                "t_contact": self.t_contact.to_numpy(), "largest_overlap": np.array(self.largest_overlap[None])}
+
+    def import_state(self, data: dict) -> None:
+        self._load()
+        if not data:
+            return
+        for name in ("x", "theta", "v", "omega", "xi", "f_fluid", "t_fluid", "f_contact", "t_contact"):
+            getattr(self, name).from_numpy(np.asarray(data[name]))
+        self.largest_overlap[None] = float(data["largest_overlap"])
+        self._slots_at = None
+
+    def figures(self) -> dict:
+        s = self.state()
+        return {"bodies_count": self.n_bodies, "bodies_contact_stiffness_N_per_m2": self.k_n,
+                "bodies_contact_substep_max_s": self.h_max,
+                "bodies_largest_overlap_over_l0": float(self.largest_overlap[None]) / self.record.l0,
+                "bodies_final_x_m": s["x"].tolist(), "bodies_final_theta_rad": s["theta"].tolist()}
+
+
+class BodyLog:
+    """A probe (tmps.probes.Probe's protocol) of the scene's bodies: every ``interval`` s each body's
+    pose, velocity, the water's force and the contact force, written to ``bodies.csv``; in the
+    summary each body's start and end and the deepest contact."""
+
+    def __init__(self, interval: float = 0.01):
+        self.interval = interval
+        self.rows = []  # (t, body, x, y, theta, u, v, omega, fluid fx, fy, contact fx, fy)
+
+    def __call__(self, sim) -> None:
+        self.sample(sim, None)
+
+    def sample(self, sim, snap) -> None:
+        runtime = sim.solver.runtime(RigidBodies.name)
+        s = runtime.state()
+        t = sim.solver.time
+        for b in range(runtime.n_bodies):
+            self.rows.append((t, b, *s["x"][b], s["theta"][b], *s["v"][b], s["omega"][b], *s["f_fluid"][b],
+                              *s["f_contact"][b]))
+
+    def finish(self, sim) -> dict:
+        from pathlib import Path
+
+        out = self.write(Path(sim.out_dir))
+        runtime = sim.solver.runtime(RigidBodies.name)
+        out["bodies_largest_overlap_over_l0"] = float(runtime.largest_overlap[None]) / runtime.record.l0
+        return out
+
+    def write(self, out_dir) -> dict:
+        from tmps.output.files import write_csv
+
+        header = ["t_s", "id", "x_m", "y_m", "theta_rad", "u_m_per_s", "v_m_per_s", "omega_rad_per_s",
+                  "fluid_fx_N_per_m", "fluid_fy_N_per_m", "contact_fx_N_per_m", "contact_fy_N_per_m"]
+        write_csv(out_dir / "bodies.csv", header, [(f"{r[0]:.5f}", r[1], *(f"{v:.6g}" for v in r[2:])) for r in self.rows])
+        if not self.rows:
+            return {}
+        rows = np.array(self.rows, float)
+        out = {"bodies": []}
+        for b in np.unique(rows[:, 1]).astype(int):
+            mine = rows[rows[:, 1] == b]
+            out["bodies"].append({"id": int(b), "start_m": mine[0, 2:4].tolist(), "end_m": mine[-1, 2:4].tolist(),
+                                  "theta_end_rad": float(mine[-1, 4]),
+                                  "displacement_m": float(np.hypot(*(mine[-1, 2:4] - mine[0, 2:4])))})
+        return out

@@ -62,6 +62,29 @@ def dummy_layers_for(re_over_l0: float) -> int:
     return max(2, int(math.floor(re_over_l0)))
 
 
+def chebyshev_depth(solid: np.ndarray, layers: int = None, open_edges: bool = False) -> np.ndarray:
+    """Each node's Chebyshev layer in the boolean grid ``solid``: 1 for the solid nodes next to open
+    space (the nodes not in ``solid``, and beyond the grid's edges where ``open_edges``), 2 for those
+    behind them, ..., up to ``layers`` (None: every solid node); 0 for the solid nodes deeper than
+    that, -1 for the open nodes."""
+    depth = np.where(solid, 0, -1)
+    reached = ~solid
+    layer = 0
+    while (layers is None or layer < layers) and (depth == 0).any():
+        layer += 1
+        padded = np.pad(reached, 1, constant_values=open_edges)
+        near = np.zeros_like(reached)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                near |= padded[1 + di:padded.shape[0] - 1 + di, 1 + dj:padded.shape[1] - 1 + dj]
+        new = near & solid & (depth == 0)
+        if not new.any():  # solid enclosed by closed edges: no deeper layer is reached
+            break
+        depth[new] = layer
+        reached |= new
+    return depth
+
+
 def lattice_particles(l0: float, re_over_l0: float, bounds: Box, fluid: list, solids: list,
                       fluid_velocity=(0.0, 0.0), hollows=()) -> ParticleSet:
     """Fill ``fluid`` boxes with FLUID particles and line ``solids`` with WALL and DUMMY particles.
@@ -86,18 +109,7 @@ def lattice_particles(l0: float, re_over_l0: float, bounds: Box, fluid: list, so
         is_fluid |= box.contains(nodes)
     is_fluid &= ~solid
 
-    # Chebyshev layer index of each solid node: 1 next to open space, 2 behind it, ...
-    depth = np.where(solid, 0, -1)  # -1 = open space
-    reached = ~solid
-    for layer in range(1, layers + 1):
-        padded = np.pad(reached, 1, constant_values=False)
-        near = np.zeros_like(reached)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                near |= padded[1 + di:padded.shape[0] - 1 + di, 1 + dj:padded.shape[1] - 1 + dj]
-        new = near & solid & (depth == 0)
-        depth[new] = layer
-        reached = reached | new
+    depth = chebyshev_depth(solid, layers)
 
     kinds = np.full(gx.shape, -1, np.int32)
     kinds[is_fluid] = Kind.FLUID

@@ -30,7 +30,7 @@ sub-stepped inside the fluid's dt, with at most a twentieth of the lightest body
 its normal force, and slides at mu times it otherwise. Because contact acts on the shapes, not on
 particles, friction and overlap do not depend on the particle spacing.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -38,6 +38,7 @@ import taichi as ti
 
 from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.errors import require
+from tmps.geometry import ParticleSet, chebyshev_depth
 from tmps.kinds import Kind
 from tmps.weights import w
 
@@ -102,19 +103,7 @@ class Body:
         i, j = np.meshgrid(np.arange(-n, n), np.arange(-n, n), indexing="ij")
         centres = np.stack([(i + 0.5) * l0, (j + 0.5) * l0], -1)
         inside = np.hypot(centres[..., 0], centres[..., 1]) < self.radius
-        depth = np.where(inside, 0, -1)
-        reached = ~inside
-        layer = 0
-        while (depth == 0).any():
-            layer += 1
-            padded = np.pad(reached, 1, constant_values=True)
-            near = np.zeros_like(reached)
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    near |= padded[1 + di:padded.shape[0] - 1 + di, 1 + dj:padded.shape[1] - 1 + dj]
-            new = near & inside & (depth == 0)
-            depth[new] = layer
-            reached |= new
+        depth = chebyshev_depth(inside, open_edges=True)  # the grid is the disc's bounding box
         return centres[inside], depth[inside]
 
     def rotation(self) -> np.ndarray:
@@ -213,8 +202,6 @@ def place_bodies(particles, bodies, obstacles, p, dummy_layers: int):
                     f"overlaps a fixed solid ({box})")
         for other in range(k):
             require(not _overlap(body, bodies[other], 1e-9 * l0), f"body {k}", body, f"overlaps body {other}")
-    from tmps.geometry import ParticleSet
-
     fluid = (particles.kinds == Kind.FLUID) | (particles.kinds == Kind.INFLOW)
     keep = np.ones(len(particles), bool)
     record = RigidBodies(bodies=bodies, obstacles=tuple(obstacles), first_id=0, l0=l0, layers=1 + dummy_layers,
@@ -233,8 +220,6 @@ def place_bodies(particles, bodies, obstacles, p, dummy_layers: int):
     out = ParticleSet(np.concatenate([particles.positions[keep]] + positions),
                       np.concatenate([particles.velocities[keep]] + velocities),
                       np.concatenate([particles.kinds[keep]] + kinds).astype(np.int32))
-    from dataclasses import replace
-
     return out, replace(record, first_id=base), removed
 
 

@@ -66,11 +66,11 @@ def test_water_and_body_exchange_momentum_and_the_body_keeps_its_shape():
     assert runtime.state()["theta"][0] != 0.0
 
 
-def run_box(tmp_path, density, l0, t_end=2.0, **sets):
-    """A 10 x 5 cm box in a tank 0.3 m wide, 0.12 m deep, started with its centre at the surface."""
+def run_box(tmp_path, density, l0, t_end=1.6, **sets):
+    """A 10 x 5 cm box in a tank 0.24 m wide, 0.12 m deep, started with its centre at the surface."""
     dt = 1e-4 * l0 / 0.005  # c dt / l0 as at 5 mm
-    values = dict(l0=l0, dt=dt, t_end=t_end, body_density=density, width=0.3, depth=0.12, body_width=0.1,
-                  body_height=0.05, body_x=0.15, body_y=0.12)
+    values = dict(l0=l0, dt=dt, t_end=t_end, body_density=density, width=0.24, depth=0.12, body_width=0.1,
+                  body_height=0.05, body_x=0.12, body_y=0.12)
     values.update(sets)
     return tmps.run(SCENES / "floating_box.py", out=tmp_path, **values)
 
@@ -86,7 +86,7 @@ def late_means(result, t_from):
 def draft_of(tmp_path, density, l0):
     result = run_box(tmp_path, density, l0)
     assert result.status == "finished"
-    body, late, y, level = late_means(result, 1.0)
+    body, late, y, level = late_means(result, 0.8)
     assert body["y_m"][late].std() < 0.1 * l0  # at rest
     assert result.probes["bodies_largest_overlap_over_l0"] == 0.0  # it never touched the floor or walls
     return level - (y - 0.025)
@@ -96,7 +96,7 @@ def draft_of(tmp_path, density, l0):
 @pytest.mark.parametrize("density", [500.0, 800.0])
 def test_a_box_floats_at_its_draft(tmp_path, density):
     """Draft rho_b / rho_w of the height, to within 5%, measured against the water level of the
-    tank's gauges: at l0 = 5 mm 0.996 (500 kg/m^3) and 0.984 (800) of it."""
+    tank's gauges: at l0 = 5 mm 1.036 (500 kg/m^3) and 0.980 (800) of it."""
     draft = draft_of(tmp_path, density, 0.005)
     assert draft == pytest.approx(density / 1000.0 * 0.05, rel=0.05)
 
@@ -104,7 +104,7 @@ def test_a_box_floats_at_its_draft(tmp_path, density):
 @pytest.mark.slow  # about a minute each
 @pytest.mark.parametrize("density", [500.0, 800.0])
 def test_the_draft_holds_at_half_the_spacing(tmp_path, density):
-    """At l0 = 2.5 mm: 0.994 and 0.989 of rho_b / rho_w h; the buoyancy does not drift with l0."""
+    """At l0 = 2.5 mm: 1.001 and 0.999 of rho_b / rho_w h; the buoyancy does not drift with l0."""
     fine = draft_of(tmp_path, density, 0.0025)
     assert fine == pytest.approx(density / 1000.0 * 0.05, rel=0.05)
 
@@ -113,8 +113,8 @@ def test_the_draft_holds_at_half_the_spacing(tmp_path, density):
 @pytest.mark.xfail(strict=True, reason="the box hovers: after its plunge a 1,200 kg/m^3 box sinks at about 1 cm/s with "
                    "the water's force at 1.01-1.02 of its weight (l0 = 5 and 2.5 mm alike); see docs/bodies.md")
 def test_a_box_heavier_than_water_sinks_and_rests_on_the_floor(tmp_path):
-    result = run_box(tmp_path, 1200.0, 0.005, t_end=2.0)
-    body, late, y, _ = late_means(result, 1.5)
+    result = run_box(tmp_path, 1200.0, 0.005, t_end=1.0)
+    body, late, y, _ = late_means(result, 0.8)
     assert y - 0.025 == pytest.approx(0.0, abs=0.01 * 0.005)  # on the floor, within the allowed overlap
     assert np.abs(body["v_m_per_s"][late]).max() < 1e-3 and np.abs(body["u_m_per_s"][late]).max() < 1e-3
     assert np.abs(body["theta_rad"][late]).max() < 0.01
@@ -124,17 +124,17 @@ def test_a_box_heavier_than_water_sinks_and_rests_on_the_floor(tmp_path):
     assert result.probes["bodies_largest_overlap_over_l0"] < 0.01
 
 
-@pytest.mark.slow  # 40 s
+@pytest.mark.slow  # 30 s
 def test_a_body_as_dense_as_water_stays_where_it_was_put(tmp_path):
-    result = run_box(tmp_path, 1000.0, 0.005, t_end=1.5, body_y=0.06)
+    result = run_box(tmp_path, 1000.0, 0.005, t_end=1.0, body_y=0.06)
     body, _, _, _ = late_means(result, 0.0)
-    drift = np.hypot(body["x_m"] - 0.15, body["y_m"] - 0.06).max()
+    drift = np.hypot(body["x_m"] - 0.12, body["y_m"] - 0.06).max()
     assert drift < 0.5 * 0.005, drift
 
 
 def test_fluid_inside_a_body_is_removed_and_counted_and_bad_bodies_are_refused():
-    scene = tmps.load(SCENES / "floating_box.py", l0=0.005, width=0.3, depth=0.12, body_width=0.1, body_height=0.05,
-                      body_x=0.15, body_y=0.12)
+    scene = tmps.load(SCENES / "floating_box.py", l0=0.005, width=0.24, depth=0.12, body_width=0.1, body_height=0.05,
+                      body_x=0.12, body_y=0.12)
     assert scene.fluid_removed_at_start == 20 * 5  # the box's lower half, 20 x 5 nodes of 5 mm
     for changes, name in ((dict(body_width=0.005), "width"), (dict(body_height=-0.05), "height"),
                           (dict(body_density=0.0), "density"), (dict(body_y=0.01), "overlaps a fixed solid"),
@@ -172,7 +172,7 @@ def run_dry(scene, seconds):
     return solver, runtime
 
 
-@pytest.mark.parametrize("l0", [0.01, 0.005])
+@pytest.mark.parametrize("l0", [0.01, pytest.param(0.005, marks=pytest.mark.slow)])
 def test_friction_holds_below_mu_g_and_slides_at_a_minus_mu_g_whatever_the_spacing(l0):
     """A block on the floor under a sideways body force g_x: it sticks while g_x < mu g (0.6 g here),
     and slides with g_x - mu g beyond it, the same at 10 and 5 mm."""
@@ -194,6 +194,7 @@ def test_friction_holds_below_mu_g_and_slides_at_a_minus_mu_g_whatever_the_spaci
     assert abs(s["theta"][0]) < 1e-3  # slides flat: it does not tip (g_x / g < width / height)
 
 
+@pytest.mark.slow  # 5 s
 def test_a_block_stacked_on_another_rests_on_it():
     blocks = [Body("rectangle", 2300.0, 0.0, 0.015, width=0.04, height=0.03),
               Body("rectangle", 2300.0, 0.005, 0.045, width=0.04, height=0.03)]

@@ -37,12 +37,14 @@ def channel_runs(tmp_path_factory):
     return {l0: run(out, l0, dt) for l0, dt in ((1e-3, 2e-4), (5e-4, 1e-4))}
 
 
+@pytest.mark.slow  # two channel runs, shared
 def test_error_falls_with_the_spacing(channel_runs):
     coarse, fine = (channel_runs[l0][1]["channel_rms_error"] for l0 in (1e-3, 5e-4))
     assert fine < 0.10
     assert fine < 0.6 * coarse  # first order: halving l0 halves the error
 
 
+@pytest.mark.slow  # two channel runs, shared
 def test_the_no_slip_line_is_the_wall_particles_centre_line(channel_runs):
     for l0, (scene, probes) in channel_runs.items():
         p = scene.params

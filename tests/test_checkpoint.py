@@ -13,8 +13,9 @@ def load(path):
         return {k: npz[k] for k in npz.files}
 
 
-@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []), (
-    "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"])],
+@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []), pytest.param(
+    "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"],
+    marks=pytest.mark.slow)],
                          ids=["dam_break_f64", "plunging_f32", "compressed_tank_guard_collision_f32"])
 def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     common = [SCENES / scene, "--set", "l0=0.01", "--no-video", "--checkpoint-every", "0.02", *extra]

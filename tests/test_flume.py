@@ -39,6 +39,7 @@ def flume_run():
     return scene, solver, record
 
 
+@pytest.mark.slow  # three simulated seconds of flume, shared
 def test_inflow_discharge_is_exact_over_time(flume_run):
     scene, _, record = flume_run
     inflow, l0 = scene.effect(Inflow), scene.physics.l0
@@ -51,6 +52,7 @@ def test_inflow_discharge_is_exact_over_time(flume_run):
     assert volume == pytest.approx(inflow.discharge * t, rel=0.01)
 
 
+@pytest.mark.slow  # three simulated seconds of flume, shared
 def test_ledger_balances_at_every_step(flume_run):
     _, solver, record = flume_run
     assert record["unbalanced_steps"] == []
@@ -58,6 +60,7 @@ def test_ledger_balances_at_every_step(flume_run):
     assert ledger["balanced"] and ledger["removed"] > 0 and ledger["created"] > ledger["present"]
 
 
+@pytest.mark.slow  # three simulated seconds of flume, shared
 def test_no_water_inside_walls_or_the_step(flume_run):
     scene, solver, _ = flume_run
     snap = solver.state.snapshot()
@@ -70,6 +73,7 @@ def test_no_water_inside_walls_or_the_step(flume_run):
     assert fluid[:, 1].min() > 0.0
 
 
+@pytest.mark.slow  # three simulated seconds of flume, shared
 def test_short_plunging_run_is_stable_and_passes_water_over_the_weir(flume_run):
     scene, solver, record = flume_run
     assert record["nonfinite"] == 0

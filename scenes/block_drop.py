@@ -6,7 +6,7 @@ guard by default.
 from dataclasses import dataclass
 
 from tmps.errors import require
-from tmps.geometry import Box, lattice_particles
+from tmps.geometry import Box, lattice_particles, open_tank
 from tmps.scene import Physics, Scene, SceneParams
 
 
@@ -36,7 +36,7 @@ def build(p: Params) -> Scene:
     physics = Physics.from_params(p, u_max=(2 * p.g * (p.drop_height + p.block_height)) ** 0.5)
     t = physics.wall_thickness
     W = p.tank_width
-    solids = [Box(-t, -t, W + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(W, -t, W + t, p.wall_height)]
+    solids = open_tank(W, p.wall_height, t)
     bounds = Box(-t, -t, W + t, p.wall_height)
     x0 = 0.5 * (W - p.block_width)
     y0 = p.pool_depth + p.drop_height

@@ -5,7 +5,7 @@ The surge front is compared with the experiment (tmps/data/dam_break_front_koshi
 from dataclasses import dataclass
 
 from tmps.errors import require
-from tmps.geometry import Box, lattice_particles
+from tmps.geometry import Box, lattice_particles, open_tank
 from tmps.probes import SurgeFront
 from tmps.scene import Physics, Scene, SceneParams
 
@@ -34,7 +34,7 @@ def build(p: Params) -> Scene:
     physics = Physics.from_params(p, u_max=(2 * p.g * p.column_height) ** 0.5)
     t = physics.wall_thickness
     L = p.tank_length
-    solids = [Box(-t, -t, L + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(L, -t, L + t, p.wall_height)]
+    solids = open_tank(L, p.wall_height, t)
     if p.lid:
         solids[1:] = [Box(-t, -t, 0.0, p.wall_height + t), Box(L, -t, L + t, p.wall_height + t)]
         solids.append(Box(-t, p.wall_height, L + t, p.wall_height + t))

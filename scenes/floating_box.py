@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from tmps.effects.bodies import Body, BodyLog, place_bodies
 from tmps.errors import require
 from tmps.flume.gauges import Gauges, flat_bed
-from tmps.geometry import Box, lattice_particles
+from tmps.geometry import Box, lattice_particles, open_tank
 from tmps.scene import Physics, Scene, SceneParams
 
 
@@ -45,7 +45,7 @@ class Params(SceneParams):
 def build(p: Params) -> Scene:
     physics = Physics.from_params(p, u_max=(2 * p.g * p.depth) ** 0.5)
     t = physics.wall_thickness
-    solids = [Box(-t, -t, p.width + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(p.width, -t, p.width + t, p.wall_height)]
+    solids = open_tank(p.width, p.wall_height, t)
     bounds = Box(-t, -t, p.width + t, p.wall_height)
     water = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
     particles, bodies, displaced = place_bodies(water, [p.body()], solids, p, physics.dummy_layers)

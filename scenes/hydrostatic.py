@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tmps.errors import require
-from tmps.geometry import Box, ParticleSet, lattice_particles
+from tmps.geometry import Box, ParticleSet, lattice_particles, open_tank
 from tmps.kinds import Kind
 from tmps.flume.gauges import Gauges, flat_bed
 from tmps.probes import PressureProfile
@@ -36,7 +36,7 @@ class Params(SceneParams):
 def build(p: Params) -> Scene:
     physics = Physics.from_params(p, u_max=(2 * p.g * p.depth) ** 0.5)
     t = physics.wall_thickness
-    solids = [Box(-t, -t, p.width + t, 0.0), Box(-t, -t, 0.0, p.wall_height), Box(p.width, -t, p.width + t, p.wall_height)]
+    solids = open_tank(p.width, p.wall_height, t)
     bounds = Box(-t, -t, p.width + t, p.wall_height)
     particles = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
     if p.close_pairs:

@@ -57,6 +57,13 @@ class ParticleSet:
         return len(self.kinds)
 
 
+def open_tank(width: float, wall_height: float, thickness: float) -> list:
+    """The solids of a tank open at the top: its floor (top at y = 0, from x = 0 to ``width``) and
+    its two side walls up to ``wall_height``, each ``thickness`` thick (a wall layer and its dummies)."""
+    t = thickness
+    return [Box(-t, -t, width + t, 0.0), Box(-t, -t, 0.0, wall_height), Box(width, -t, width + t, wall_height)]
+
+
 def dummy_layers_for(re_over_l0: float) -> int:
     """Dummy layers behind the wall layer so that a wall particle's number density is complete."""
     return max(2, int(math.floor(re_over_l0)))

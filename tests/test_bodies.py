@@ -88,7 +88,7 @@ def draft_of(tmp_path, density, l0):
     assert result.status == "finished"
     body, late, y, level = late_means(result, 0.8)
     assert body["y_m"][late].std() < 0.1 * l0  # at rest
-    assert result.probes["bodies_largest_overlap_over_l0"] == 0.0  # it never touched the floor or walls
+    assert result.summary["bodies_largest_overlap_over_l0"] == 0.0  # it never touched the floor or walls
     return level - (y - 0.025)
 
 
@@ -121,7 +121,7 @@ def test_a_box_heavier_than_water_sinks_and_rests_on_the_floor(tmp_path):
     # the floor carries the weight less the buoyancy: (1200 - 1000) g V
     carried = body["contact_fy_N_per_m"][late].mean()
     assert carried == pytest.approx(200.0 * 9.81 * 0.1 * 0.05, rel=0.1)
-    assert result.probes["bodies_largest_overlap_over_l0"] < 0.01
+    assert result.summary["bodies_largest_overlap_over_l0"] < 0.01
 
 
 @pytest.mark.slow  # 30 s

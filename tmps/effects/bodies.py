@@ -40,6 +40,8 @@ from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.errors import require
 from tmps.geometry import ParticleSet, chebyshev_depth
 from tmps.kinds import Kind
+from tmps.output.files import write_csv
+from tmps.probes import Probe
 from tmps.weights import w
 
 FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.VACANT)
@@ -571,17 +573,17 @@ class RigidBodiesRuntime(EffectRuntime):
                 "bodies_final_x_m": s["x"].tolist(), "bodies_final_theta_rad": s["theta"].tolist()}
 
 
-class BodyLog:
-    """A probe (tmps.probes.Probe's protocol) of the scene's bodies: every ``interval`` s each body's
-    pose, velocity, the water's force and the contact force, written to ``bodies.csv``; in the
-    summary each body's start and end and the deepest contact."""
+class BodyLog(Probe):
+    """The scene's bodies, every ``interval`` s: each body's pose, velocity, the water's force and the
+    contact force, written to ``bodies.csv``; in the summary each body's start, end and
+    displacement (the deepest contact is the effect's own figure)."""
 
     def __init__(self, interval: float = 0.01):
         self.interval = interval
         self.rows = []  # (t, body, x, y, theta, u, v, omega, fluid fx, fy, contact fx, fy)
 
     def __call__(self, sim) -> None:
-        self.sample(sim, None)
+        self.sample(sim, None)  # the bodies' state only: no snapshot of the particles
 
     def sample(self, sim, snap) -> None:
         runtime = sim.solver.runtime(RigidBodies.name)
@@ -591,17 +593,7 @@ class BodyLog:
             self.rows.append((t, b, *s["x"][b], s["theta"][b], *s["v"][b], s["omega"][b], *s["f_fluid"][b],
                               *s["f_contact"][b]))
 
-    def finish(self, sim) -> dict:
-        from pathlib import Path
-
-        out = self.write(Path(sim.out_dir))
-        runtime = sim.solver.runtime(RigidBodies.name)
-        out["bodies_largest_overlap_over_l0"] = float(runtime.largest_overlap[None]) / runtime.record.l0
-        return out
-
     def write(self, out_dir) -> dict:
-        from tmps.output.files import write_csv
-
         header = ["t_s", "id", "x_m", "y_m", "theta_rad", "u_m_per_s", "v_m_per_s", "omega_rad_per_s",
                   "fluid_fx_N_per_m", "fluid_fy_N_per_m", "contact_fx_N_per_m", "contact_fy_N_per_m"]
         write_csv(out_dir / "bodies.csv", header, [(f"{r[0]:.5f}", r[1], *(f"{v:.6g}" for v in r[2:])) for r in self.rows])

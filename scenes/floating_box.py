@@ -8,7 +8,7 @@ bodies.csv (the body's pose, velocity and forces over time) and gauges.csv (the 
 """
 from dataclasses import dataclass
 
-from tmps.effects.bodies import Body, BodyLog, place_bodies
+from tmps.effects.bodies import Body, BodyLog, ReleaseAt, place_bodies
 from tmps.errors import require
 from tmps.flume.gauges import Gauges, flat_bed
 from tmps.geometry import Box, lattice_particles, open_tank
@@ -28,6 +28,7 @@ class Params(SceneParams):
     body_x: float = 0.16  # centre [m]
     body_y: float = 0.16  # centre [m]; default: floating with its top half out
     body_angle: float = 0.0  # [rad]
+    body_hold: float = 0.0  # the body is held where it was put until then [s] (0: free from the start)
     t_end: float = 2.0
     speed_max: float = 0.3
 
@@ -36,6 +37,7 @@ class Params(SceneParams):
         require(self.depth >= 2 * self.l0, "depth", self.depth, f"water depth must be >= 2 l0 = {2 * self.l0} m")
         require(self.width >= 4 * self.l0, "width", self.width, f"tank width must be >= 4 l0 = {4 * self.l0} m")
         require(self.wall_height > self.depth, "wall_height", self.wall_height, "must be above the water")
+        require(0.0 <= self.body_hold < self.t_end, "body_hold", self.body_hold, f"must be in [0, t_end = {self.t_end}) s")
 
     def body(self) -> Body:
         return Body(self.body_shape, self.body_density, self.body_x, self.body_y, width=self.body_width,
@@ -48,8 +50,9 @@ def build(p: Params) -> Scene:
     solids = open_tank(p.width, p.wall_height, t)
     bounds = Box(-t, -t, p.width + t, p.wall_height)
     water = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
-    particles, bodies, displaced = place_bodies(water, [p.body()], solids, p, physics.dummy_layers)
+    particles, bodies, displaced = place_bodies(water, [p.body()], solids, p, physics.dummy_layers, hold=p.body_hold > 0)
+    release = (ReleaseAt(p.body_hold),) if p.body_hold > 0 else ()
     return Scene(name="floating_box", params=p, physics=physics, effects=p.effects(bodies), particles=particles,
                  domain=Box(bounds.x0 - 2 * p.l0, bounds.y0 - 2 * p.l0, bounds.x1 + 2 * p.l0, bounds.y1 + 0.3),
                  view=bounds, solids=tuple(solids), fluid_removed_at_start=displaced,
-                 probes=(BodyLog(), Gauges([0.15 * p.width, 0.85 * p.width], [], physics, bed_at=flat_bed)))
+                 probes=(BodyLog(), Gauges([0.15 * p.width, 0.85 * p.width], [], physics, bed_at=flat_bed)) + release)

@@ -1,11 +1,14 @@
 """A fast horizontal jet striking a vertical wall (a hard case for stability).
 
 Water leaves a nozzle at ``v_jet`` (3 m/s) ``jet_height`` above the floor of a closed tank, flies to
-the far wall and hits it; asks for collisions and the time-step guard by default.
+the far wall and hits it; asks for collisions and the time-step guard by default. With ``blocks`` > 0,
+that many square concrete blocks (rigid bodies, tmps/effects/bodies.py) lie edge to edge on the floor
+against the far wall, where the jet's water falls on them.
 """
 from dataclasses import dataclass
 
 from tmps.effects import Inflow
+from tmps.effects.bodies import Body, BodyLog, place_bodies
 from tmps.errors import require
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
@@ -24,6 +27,9 @@ class Params(SceneParams):
     c: float = 30.0  # Mach 0.1 at the jet speed
     t_end: float = 0.6
     speed_max: float = 4.0
+    blocks: int = 0  # concrete blocks on the floor against the far wall
+    block_size: float = 0.03  # [m]
+    block_density: float = 2300.0  # [kg/m^3]
 
     def __post_init__(self):
         super().__post_init__()
@@ -31,6 +37,8 @@ class Params(SceneParams):
         require(self.jet_depth >= 2 * self.l0, "jet_depth", self.jet_depth, f"must be >= 2 l0 = {2 * self.l0} m")
         require(self.wall_height > self.jet_height + self.jet_depth, "wall_height", self.wall_height,
                 "must be above the nozzle")
+        require(0 <= self.blocks and self.blocks * self.block_size <= self.wall_distance, "blocks", self.blocks,
+                f"must be in [0, wall_distance / block_size = {self.wall_distance / self.block_size:.0f}]")
 
 
 def build(p: Params) -> Scene:
@@ -53,8 +61,14 @@ def build(p: Params) -> Scene:
     kinds = base.kinds.copy()
     kinds[base.kinds == Kind.FLUID] = Kind.INFLOW  # the nozzle's water is the inflow zone
     particles = ParticleSet(base.positions, base.velocities, kinds)
+    bodies, probes = (), ()
+    if p.blocks:
+        blocks = [Body("rectangle", p.block_density, x1 - (k + 0.5) * p.block_size, 0.5 * p.block_size,
+                       width=p.block_size, height=p.block_size) for k in range(p.blocks)]
+        particles, record, _ = place_bodies(particles, blocks, solids, p, physics.dummy_layers)
+        bodies, probes = (record,), (BodyLog(),)
     volume = p.v_jet * p.jet_depth * p.t_end + (x1 - x0) * 0.05
     return Scene(name="jet_impact", params=p, physics=physics,
-                 effects=p.effects(inflow), particles=particles, view=bounds,
+                 effects=p.effects(inflow, *bodies), particles=particles, view=bounds, probes=probes,
                  domain=Box(bounds.x0 - 2 * l0, bounds.y0 - 2 * l0, bounds.x1 + 2 * l0, bounds.y1 + 0.3),
                  capacity=len(particles) + int(volume / l0**2) + 1000, solids=tuple(solids))

@@ -1,5 +1,6 @@
 """Rigid bodies that the flow moves (tmps/effects/bodies.py): momentum between water and body,
-rigidity, buoyancy at two spacings, sinking and resting, contact with friction."""
+rigidity, buoyancy at two spacings, sinking and resting, contact with friction, the water in a
+resting block's joints, stacks and drops in water, and the apron of scenes/bed_protection.py."""
 import numpy as np
 import pytest
 
@@ -206,3 +207,156 @@ def test_a_block_stacked_on_another_rests_on_it():
     assert s["f_contact"][0][1] == pytest.approx(weight, rel=0.02)  # the floor's push less the top block's
     assert s["f_contact"][1][1] == pytest.approx(weight, rel=0.02)
     assert runtime.largest_overlap[None] < 0.01 * 0.01
+
+
+def tank_with_blocks(blocks, l0=0.01, depth=0.15, width=0.3, hold=0.3, t_end=2.3):
+    """Still water in an open tank, with the blocks, held ``hold`` s and then free."""
+    from tmps.effects.bodies import BodyLog, ReleaseAt
+    from tmps.geometry import open_tank
+
+    p = SceneParams(l0=l0, t_end=t_end)
+    physics = Physics.from_params(p, u_max=(2 * 9.81 * depth) ** 0.5)
+    t = physics.wall_thickness
+    solids = open_tank(width, 0.3, t)
+    bounds = Box(-t, -t, width + t, 0.3)
+    water = lattice_particles(l0, p.re_over_l0, bounds, [Box(0.0, 0.0, width, depth)], solids)
+    particles, record, removed = place_bodies(water, blocks, solids, p, physics.dummy_layers, hold=True)
+    return Scene(name="tank_with_blocks", params=p, physics=physics, effects=p.effects(record), particles=particles,
+                 domain=Box(bounds.x0 - 2 * l0, bounds.y0 - 2 * l0, bounds.x1 + 2 * l0, 0.6), view=bounds,
+                 solids=tuple(solids), fluid_removed_at_start=removed, probes=(BodyLog(), ReleaseAt(hold)))
+
+
+@pytest.mark.slow  # 40 s
+def test_a_row_of_blocks_on_the_bed_is_buoyed_by_the_water_in_its_joints(tmp_path):
+    """Five 3 cm blocks laid edge to edge on the bed of a still tank 15 cm deep (l0 = 5 mm): no water
+    particle fits under them or between them, so the water in their joints must buoy them. The
+    row's water force comes to its buoyancy rho g V and each inner block's to its own, within 5%
+    (without the joints the particles would press each down by the pressure on its top, -4 rho g V
+    here); the water pushes no block sideways by more than a fifth of its buoyancy; none moves."""
+    l0 = 0.005
+    row = [Body("rectangle", 2300.0, 0.09 + 0.03 * k, 0.015, width=0.03, height=0.03) for k in range(5)]
+    result = tmps.run(tank_with_blocks(row, l0=l0, depth=0.15, hold=0.3, t_end=0.8), out=tmp_path)
+    rows = result.table("bodies.csv")
+    late = rows[rows["t_s"] > 0.45]
+    buoyancy = 1000.0 * 9.81 * 0.03 * 0.03
+    force = [late[late["id"] == k]["fluid_fy_N_per_m"].mean() for k in range(5)]
+    assert sum(force) == pytest.approx(5 * buoyancy, rel=0.05)
+    for k in (1, 2, 3):
+        assert force[k] == pytest.approx(buoyancy, rel=0.05), k
+    for k in range(5):
+        mine = late[late["id"] == k]
+        assert abs(mine["fluid_fx_N_per_m"].mean()) < 0.2 * buoyancy, k
+        assert np.hypot(mine["x_m"] - row[k].x, mine["y_m"] - row[k].y).max() < 0.1 * l0, k
+    assert result.summary["probes"]["bodies"]["verdict"] == "apron held"
+
+
+@pytest.mark.slow  # 40 s
+def test_a_stack_of_three_blocks_in_still_water_stays_put(tmp_path):
+    """Three 3 cm concrete blocks stacked on the bed, under water: none moves 0.1 l0 in 2 s."""
+    l0 = 0.01
+    stack = [Body("rectangle", 2300.0, 0.15 + dx, 0.015 + 0.03 * k, width=0.04, height=0.03)
+             for k, dx in enumerate((0.0, 0.01, -0.01))]
+    result = tmps.run(tank_with_blocks(stack, l0=l0), out=tmp_path)
+    rows = result.table("bodies.csv")
+    free = rows[rows["t_s"] >= 0.3 - 1e-9]
+    for k, body in enumerate(stack):
+        mine = free[free["id"] == k]
+        assert mine["t_s"][-1] - mine["t_s"][0] >= 2.0 - 1e-6
+        assert np.hypot(mine["x_m"] - body.x, mine["y_m"] - body.y).max() < 0.1 * l0, k
+    summary = result.summary
+    assert summary["probes"]["bodies"]["moved"] == 0 and summary["bodies_largest_overlap_over_l0"] < 0.01
+
+
+@pytest.mark.slow  # 20 s
+def test_a_heavy_disc_dropped_into_a_tank_keeps_the_ledger_and_no_water_enters_it(tmp_path):
+    l0 = 0.01
+    result = tmps.run(tmps.load(SCENES / "floating_box.py", l0=l0, depth=0.12, width=0.3, wall_height=0.4,
+                                body_shape="disc", body_radius=0.03, body_density=2300.0, body_x=0.15, body_y=0.25,
+                                t_end=1.2), out=tmp_path)
+    s = result.summary
+    assert s["status"] == "finished" and s["ledger"]["balanced"], s["ledger"]
+    rows = result.table("bodies.csv")
+    end = rows[rows["t_s"] == rows["t_s"].max()][0]
+    assert end["y_m"] < 0.03 + 0.01 * l0 + 1e-9 + 0.005  # it fell through the water to the floor (centre 3 cm up)
+    assert s["bodies_largest_overlap_over_l0"] < 0.5 and s["max_speed_m_per_s"] < 5.0
+    x = result.particles["x"][result.particles["kind"] == Kind.FLUID]
+    inside = np.hypot(x[:, 0] - end["x_m"], x[:, 1] - end["y_m"]) < 0.03 - 0.25 * l0
+    assert not inside.any()
+
+
+@pytest.mark.parametrize("assignment, named", [
+    ("block_size=0.005", "block_size"), ("block_size=0.033", "block_size"), ("block_density=0", "block_density"),
+    ("block_density=-5", "block_density"), ("apron_end=1.2", "apron_end"), ("apron_start=-0.1", "apron_start"),
+    ("apron_end=0.06", "apron_end"), ("body_friction=-1", "body_friction"), ("release_at=-1", "release_at")])
+def test_bad_apron_parameters_are_refused_naming_the_parameter(assignment, named):
+    from tmps.scene import load_scene
+
+    with pytest.raises(InputError, match=named):
+        load_scene(SCENES / "bed_protection.py", [assignment])
+
+
+def test_a_bad_apron_parameter_stops_the_command_line_before_anything_runs(tmp_path):
+    from conftest import run_cli
+
+    done = run_cli(SCENES / "bed_protection.py", "--set", "block_size=0.005", "--no-video", "--out", tmp_path / "out")
+    assert done.returncode == 2 and "block_size" in done.stderr, done.stderr
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_the_apron_is_held_until_the_observation_and_judged_after_it(tmp_path):
+    """bed_protection at 10 mm with a fixed weir and a steady test that passes at once: the blocks
+    stay exactly where they were laid until the observation begins, then the verdict, per block
+    its motion, and the figures; the blocks drawn in their own colour in the video."""
+    from tmps.render import BODY_RED
+
+    scene = tmps.load(SCENES / "bed_protection.py", l0=0.01, h_out=None, h_weir=0.05, steady_window=0.3,
+                      steady_tolerance=1.0, average_time=0.4, t_end=1.5, fps=10.0, frame_width=640)
+    result = tmps.run(scene, out=tmp_path, video=True)
+    s = result.summary
+    bodies, monitor = s["probes"]["bodies"], s["probes"]
+    assert s["fluid_removed_at_start"] > 0 and bodies["count"] == 15
+    assert bodies["released_at_s"] == pytest.approx(monitor["t_steady_s"])
+    rows = result.table("bodies.csv")
+    held = rows[rows["t_s"] < bodies["released_at_s"] - 1e-9]
+    laid = {k: (b.x, b.y) for k, b in enumerate(scene.params.blocks())}
+    assert len(held) > 0
+    for r in held:
+        assert (r["x_m"], r["y_m"]) == pytest.approx(laid[int(r["id"])], abs=1e-6) and r["u_m_per_s"] == 0.0
+    blocks = bodies["blocks"]
+    assert bodies["moved"] == sum(b["moved"] for b in blocks)
+    assert bodies["verdict"] == ("apron held" if bodies["moved"] == 0 else "apron failed" if 2 * bodies["moved"] >= 15
+                                 else f"{bodies['moved']} of 15 blocks moved")
+    for b in blocks:
+        assert b["moved"] == (b["largest_displacement_m"] > 0.5 * 0.03)
+        assert b["t_first_motion_s"] is None or 0.0 <= b["t_first_motion_s"] <= bodies["observed_s"] + 1e-9
+    assert (tmp_path / "bodies.png").exists() and (tmp_path / "figure.png").exists()
+    import imageio.v2 as imageio
+
+    frame = imageio.mimread(tmp_path / "bed_protection.mp4")[-1].astype(int)
+    red = np.abs(frame - np.array(BODY_RED) * 255).max(axis=-1) < 40
+    assert red.sum() > 100  # the blocks, in their colour
+
+
+@pytest.mark.slow  # 25 s
+def test_a_body_s_momentum_follows_the_impulse_of_the_water_contact_and_weight():
+    """A 2,300 kg/m^3 box dropped into a tank, through the water onto the floor: over 0.6 s its
+    momentum changes by the impulse of the forces reported for it (water, contact, weight), step by
+    step, within 1% of the largest momentum it had."""
+    scene = tmps.load(SCENES / "floating_box.py", l0=0.01, depth=0.12, width=0.3, wall_height=0.4,
+                      body_width=0.06, body_height=0.04, body_density=2300.0, body_x=0.15, body_y=0.2, t_end=0.6)
+    solver = Solver(scene)
+    runtime = solver.runtime("bodies")
+    mass, _ = runtime.record.mass_and_inertia(runtime.record.bodies[0])
+    weight = mass * np.array(solver.g, float) if solver.gravity else np.zeros(2)
+    start = runtime.state()["v"][0].astype(np.float64) * mass
+    impulse, largest, touched = np.zeros(2), 0.0, False
+    while solver.time < 0.6 - 1e-9:
+        dt = solver.dt
+        solver.step()
+        s = runtime.state()
+        impulse += dt * (s["f_fluid"][0] + s["f_contact"][0] + weight)
+        largest = max(largest, float(np.hypot(*s["v"][0])) * mass)
+        touched |= bool(np.any(s["f_contact"][0] != 0))
+    change = runtime.state()["v"][0].astype(np.float64) * mass - start
+    assert touched and largest > 0.1  # it fell and hit the floor
+    assert np.abs(change - impulse).max() < 0.01 * largest, (change, impulse)

@@ -13,10 +13,12 @@ def load(path):
         return {k: npz[k] for k in npz.files}
 
 
-@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []), pytest.param(
+@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []),
+                                          pytest.param("bed_protection.py", ["--set", "release_at=0.01"],
+                                                       marks=pytest.mark.slow), pytest.param(
     "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"],
     marks=pytest.mark.slow)],
-                         ids=["dam_break_f64", "plunging_f32", "compressed_tank_guard_collision_f32"])
+                         ids=["dam_break_f64", "plunging_f32", "apron_of_blocks_f32", "compressed_tank_guard_collision_f32"])
 def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     common = [SCENES / scene, "--set", "l0=0.01", "--no-video", "--checkpoint-every", "0.02", *extra]
     straight = run_cli(*common, "--t-end", "0.04", "--out", tmp_path / "straight")
@@ -34,6 +36,11 @@ def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     np.testing.assert_array_equal(a["scalars"], b["scalars"])
     summary = json.loads((tmp_path / "resumed" / "summary.json").read_text())
     assert summary["resumed_from"].endswith("checkpoint.npz") and summary["steps"] == steps
+    if "bodies_count" in summary:  # the blocks, released at 0.01 s, moved alike
+        straight_summary = json.loads((tmp_path / "straight" / "summary.json").read_text())
+        assert summary["bodies_final_x_m"] == straight_summary["bodies_final_x_m"]
+        assert summary["bodies_final_theta_rad"] == straight_summary["bodies_final_theta_rad"]
+        assert (tmp_path / "resumed" / "bodies.csv").read_text() == (tmp_path / "straight" / "bodies.csv").read_text()
 
 
 def test_damaged_or_mismatched_checkpoints_are_refused(tmp_path):

@@ -3,7 +3,8 @@
 Each case asserts: the run finishes (no blow-up: no non-finite value, no fluid faster than c or
 inside a solid, checked every 20 steps by tmps.diagnostics); no particle lost from the domain; the
 maximum speed below the case's stated bound; the particle ledger exact at every sample; and for
-closed tanks, the energy never more than 1% above its initial value. That is KE + PE for a start
+closed tanks, the energy never more than 1% above its initial value; with rigid blocks, every block
+still in the tank and no contact deeper than half l0. That is KE + PE for a start
 on the lattice at rest, which stores no elastic energy; particles that start closer than 0.5 l0
 store a great deal of it in the equation of state (9), which the flow then turns into motion, so
 there the bound holds for KE + PE + elastic energy (probes.EnergyBudget).
@@ -34,3 +35,9 @@ def test_hard_case_stays_stable(name, tmp_path):
             assert q_out == pytest.approx(q_in, rel=0.05)
         else:
             assert q_out > 0.5 * q_in
+    if "bodies_count" in summary:  # rigid blocks: they stay in the tank, apart, and out of the walls
+        assert summary["bodies_largest_overlap_over_l0"] < 0.5
+        for block in summary["probes"]["bodies"]["blocks"]:
+            x, y = block["end_m"]
+            p = summary["params"]
+            assert -0.12 < x < p["wall_distance"] and 0.0 < y < p["wall_height"], block

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import run_module
+from tmps.tools.effect_costs import VARIANTS
 
 pytestmark = pytest.mark.slow  # the quick accuracy-versus-cost study: a sweep of fresh processes
 
@@ -71,7 +72,7 @@ def test_flume_balances_its_discharge_and_costs_are_measured(study):
     # every effect measured; the quick mode's single round of 300 steps of 0.5 ms is within the
     # machine's drift, so the sign of a cost is the command's figure, not the test's (that the collision
     # model and the smoothing launch their own neighbour pass is tests/test_effects.py's)
-    assert len(costs) == 11 and all(np.isfinite(c["cost_ms_per_step"]) for c in costs.values())
+    assert len(costs) == len(VARIANTS) - 1 and all(np.isfinite(c["cost_ms_per_step"]) for c in costs.values())
 
 
 def test_unknown_problem_is_refused_before_anything_runs(tmp_path):

@@ -4,6 +4,7 @@ import json
 import xml.etree.ElementTree as ET
 
 import meshio
+import pytest
 import numpy as np
 
 from tmps.kinds import Kind
@@ -38,3 +39,20 @@ def test_a_bad_vtk_interval_is_refused_before_anything_runs(tmp_path):
     done = run_cli(SCENES / "dam_break.py", "--vtk-every", "0", "--out", tmp_path / "out")
     assert done.returncode == 2 and "--vtk-every 0.0: must be > 0 s" in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow  # 15 s
+def test_bodies_go_to_their_own_files_with_the_id_of_their_body(tmp_path):
+    """Three apron blocks' particles, in every snapshot, each with its body's id; none of them in
+    the walls' file."""
+    done = run_cli(SCENES / "bed_protection.py", "--set", "l0=0.01", "--set", "apron_end=0.14", "--set", "release_at=0",
+                   "--t-end", "0.03", "--vtk-every", "0.01", "--no-video", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    entries = ET.parse(tmp_path / "particles.pvd").getroot().find("Collection").findall("DataSet")
+    bodies = [e for e in entries if e.get("part") == "2"]
+    assert len(bodies) == len([e for e in entries if e.get("part") == "0"]) >= 3
+    last = meshio.read(tmp_path / bodies[-1].get("file"))
+    assert sorted(np.unique(last.point_data["body"])) == [0, 1, 2]
+    assert np.bincount(last.point_data["body"]).tolist() == [9, 9, 9]  # 3 x 3 particles per 3 cm block at 1 cm
+    walls = meshio.read(tmp_path / "vtk" / "walls.vtu")
+    assert not np.isin(walls.point_data["id"], last.point_data["id"]).any()

@@ -20,6 +20,7 @@ VIRIDIS = (
 N_COLOURS = len(VIRIDIS)
 BACKGROUND = (1.0, 1.0, 1.0)
 WALL_GREY = (0.55, 0.55, 0.55)
+BODY_RED = (0.72, 0.25, 0.18)  # the bodies' particles (tmps/effects/bodies.py)
 LEGEND_HEIGHT = 48
 FLUID, WALL, DUMMY, INFLOW = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.INFLOW)
 
@@ -54,8 +55,9 @@ def _font(size: int):
 class Renderer:
     """Draws the particles of ``state`` into ``image`` (rows top-down) over the box ``view``."""
 
-    def __init__(self, view, width: int, l0: float, speed_max: float):
+    def __init__(self, view, width: int, l0: float, speed_max: float, bodies=(0, 0)):
         self.view = view
+        self.bodies = tuple(int(i) for i in bodies)  # the bodies' particle ids [first, end), drawn in their colour
         self.width, self.view_height = frame_size(view, width)
         self.height = self.view_height + LEGEND_HEIGHT
         self.scale = self.width / view.width  # px per m
@@ -74,12 +76,14 @@ class Renderer:
             ti.math.vec3(table[k + 1, 0], table[k + 1, 1], table[k + 1, 2]) * f
 
     @ti.kernel
-    def _draw(self, particles: ti.template(), n_live: ti.template(), kind: ti.i32):
+    def _draw(self, particles: ti.template(), n_live: ti.template(), kind: ti.i32, body_lo: ti.i32, body_hi: ti.i32):
         r = self.radius
         for i in range(n_live[None]):
             k = particles[i].kind
             if k == kind or (kind == WALL and k == DUMMY) or (kind == FLUID and k == INFLOW):
                 col = ti.math.vec3(WALL_GREY)
+                if body_lo <= particles[i].id < body_hi:
+                    col = ti.math.vec3(BODY_RED)
                 if kind == FLUID:
                     col = self.colormap(particles[i].v.norm() / self.speed_max)
                 px = (particles[i].x.x - self.view.x0) * self.scale
@@ -117,8 +121,8 @@ class Renderer:
     def frame(self, state, t: float) -> np.ndarray:
         """The current frame as an (height, width, 3) uint8 array: the flow, then the legend and time."""
         self._clear()
-        self._draw(state.particles, state.n_live, WALL)
-        self._draw(state.particles, state.n_live, FLUID)
+        self._draw(state.particles, state.n_live, WALL, *self.bodies)
+        self._draw(state.particles, state.n_live, FLUID, *self.bodies)
         out = np.concatenate([self.image.to_numpy(), self.legend], axis=0)
         img = Image.fromarray(out)
         ImageDraw.Draw(img).text((8, self.view_height + 13), f"t = {t:7.3f} s", fill=(0, 0, 0),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from tmps import runtime
 from tmps.diagnostics import DIAGNOSTIC_STEPS, Diagnostics
+from tmps.effects.bodies import RigidBodies
 from tmps.output import checkpoint
 from tmps.output.summary import RunRecord
 from tmps.output.video import VideoOutput
@@ -71,7 +72,9 @@ class Assembly:
     def __init__(self, scene, out_dir: Path, video: bool = True, restored=None, vtk_every: float = None,
                  checkpoint_every: float = None, progress=None):
         p = scene.params
-        renderer = Renderer(scene.view, p.frame_width, p.l0, p.speed_max) if video else None  # fields first
+        bodies = scene.effect(RigidBodies)
+        renderer = (Renderer(scene.view, p.frame_width, p.l0, p.speed_max,
+                             bodies=bodies.particle_ids() if bodies else (0, 0)) if video else None)  # fields first
         self.solver = solver = Solver(scene)
         self.sim = sim = Simulation(solver, p.t_end, solids=scene.solids, out_dir=Path(out_dir))
         self.diagnostics = restored["diagnostics"] if restored else Diagnostics(scene.physics)
@@ -92,7 +95,7 @@ class Assembly:
                                                   state_of_callbacks, self.diagnostics)
         sim.add("checkpoint", TimeInterval(checkpoint_every) if checkpoint_every else None, self.checkpoints)
         if vtk_every:
-            sim.add("vtk", TimeInterval(vtk_every), VtkWriter(out_dir, vtk_every))
+            sim.add("vtk", TimeInterval(vtk_every), VtkWriter(out_dir, vtk_every, bodies=bodies))
         if renderer is not None:
             sim.add("frames", TimeInterval(1.0 / p.fps), VideoOutput(renderer, out_dir, scene.name, p.fps))
         if progress is not None:

@@ -115,7 +115,10 @@ class Solver:
             **{hook: [getattr(rt, hook) for rt in self.runtimes_with(hook)] for hook, _ in HOST_HOOKS})
         # The whole step runs in one launch (``_whole_step``) when no effect acts on the host inside
         # it: none at r* or after the pressure, and none after the prediction in this step.
-        self.at_once = not (self.stages.at_rstar or self.stages.after_pressure or self.stages.after_correct)
+        # Effects ``in_step`` run their share inside that launch too (their host hooks are for the staged path).
+        self.in_step = [rt for rt in self.runtimes if rt.in_step]
+        self.at_once = not any(getattr(rt, hook) is not None and not rt.in_step for rt in self.runtimes
+                               for hook in ("at_rstar", "after_pressure", "after_correct"))
         self.after_predict_due = [rt.after_predict_due for rt in self.runtimes_with("after_predict")]
         self.whole_steps = 0  # steps run in one launch
         self.rebuilt_at_once = 0  # steps run in two: the one-launch step, then the lists built at r* and the rest of it
@@ -289,7 +292,11 @@ class Solver:
         ``go``: then no particle was visited (the loops run over none)."""
         count = ti.select(go, self.state.n_live[None], 0)
         self._density_loop(lists, count)
+        for effect in ti.static(self.in_step):
+            effect.pressure_loops(lists, go)
         moved = self._correct_loops(lists, count)
+        for effect in ti.static(self.in_step):
+            moved = ti.max(moved, effect.motion_loops(go))
         if go:
             self._end_of_step_hooks()
         return ti.select(go, moved, ti.math.inf)
@@ -321,6 +328,8 @@ class Solver:
         would run them, when no effect acts on the host between them. Stages 2 to 4 run only if the
         lists still hold at r*. Returns the largest move since the lists were built, or infinity if
         it stopped after the prediction (the lists broke at r*): one scalar, the cheapest return."""
+        for effect in ti.static(self.in_step):
+            effect.viscous_loops(lists)
         return self._finish_step(lists, self._predict_loops(lists) <= self.half_skin)
 
     @ti.kernel
@@ -335,6 +344,8 @@ class Solver:
         self.grid.build_loop(self.particles, self.state.n_live, lists)
         fits = self.grid.longest[None] <= lists.width
         self.grid.pack_loops(self.particles, ti.select(fits, self.state.n_live[None], 0), lists)
+        for effect in ti.static(self.in_step):
+            effect.slot_loops(fits)
         return self._finish_step(lists, fits)
 
     def step(self) -> None:

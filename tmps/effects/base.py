@@ -135,6 +135,11 @@ def carried_by(record_class):
 
 
 class EffectRuntime:
+    # in_step: its work also runs inside the solver's one-launch step, as the ti.funcs
+    # viscous_loops(lists) (before the prediction), pressure_loops(lists, go) (after the pressure),
+    # motion_loops(go) -> largest move (after the correction) and slot_loops(go) (after a build in
+    # the kernel); its host hooks then run only on the staged path.
+    in_step = False
     before_predict = None
     pair_viscosity = None
     predict_particle = None

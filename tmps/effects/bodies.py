@@ -19,8 +19,8 @@ x = X + R(theta) offset, with velocity V + omega x (x - X), so that the body kee
 the shape, the deeper ones that need no particle included).
 
 Contact: a normal spring-dashpot with Coulomb friction and a tangential spring for sticking
-(Cundall & Strack 1979), on the bodies' geometric shapes (a block's corners against the other
-shape, a disc's nearest point), against each other and against the scene's fixed solids (boxes).
+(Cundall & Strack 1979), on the bodies' geometric shapes (a block's corners and edge midpoints
+against the other shape, a disc's nearest point), against each other and against the scene's fixed solids (boxes).
 The normal stiffness gives the stated allowed overlap (``overlap`` l0) under ten times the
 heaviest body's weight in air: k_n = 10 M_max g / (overlap l0) per unit width (g = 9.81 m/s^2 if
 the scene has no gravity); k_t = 2/7 k_n; the damping gives the restitution coefficient e of a
@@ -29,7 +29,31 @@ sub-stepped inside the fluid's dt, with at most a twentieth of the lightest body
 2 pi sqrt(M_min / k_n) per sub-step. A contact sticks while its tangential force is below mu times
 its normal force, and slides at mu times it otherwise. Because contact acts on the shapes, not on
 particles, friction and overlap do not depend on the particle spacing.
+
+Pressure in the joints: a block laid on the bed, or against another block, has no water particles
+between its face and the other solid, so the particles alone would press it down with the whole
+pressure on its top and no pressure under it. As for the slabs of a stilling basin (Fiorotto &
+Rinaldo 1992), the water under a block is the water in its joints: on each of a rectangle's faces
+that lies within ``JOINT_REACH`` l0 of another solid (a closed face), the pressure varies linearly
+between its two corners. A corner on an open face takes that face's mean pressure as the water's
+own pressure reaction (3) on the face's particles gives it (their force's normal component over the
+face's length), carried hydrostatically (p + rho g.dx) from the face's middle to the corner (the
+mean of its open faces, if both are); every other corner takes the pressure of the next corner
+along a face, hydrostatically, as down a joint. The joints' pressure is thus the particles' own
+measure of the pressure, as on the faces the water touches. A block on the bed in still water is thus buoyed by rho g V, and the pressure of a jet
+that reaches a block's open joint lifts it from below. This force is part of the water's force (it
+has no reaction on the water particles: its reaction is on the bed and the neighbouring blocks). Discs
+have no joints.
+
+With ``force_time`` > 0 the body moves under the exponential average of the water's force over that
+time (its momentum then follows the water's impulse with that delay): the explicit pressure of (9)
+fluctuates from step to step, by several times a block's weight on a block under a plunging jet,
+and a body on its bed turns such spikes into hops (contact pushes back, nothing pulls down).
+
+A scene may hold the bodies (``hold=True``) until ``release`` (the flume does, until the tailwater is
+set and the flow steady), so that what moves them is the flow being judged, not the start-up.
 """
+from collections import deque
 from dataclasses import dataclass, replace
 import math
 
@@ -48,8 +72,14 @@ FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), i
 RECTANGLE, DISC = 0, 1
 SHAPES = ("rectangle", "disc")
 LOAD_FACTOR = 10.0  # the allowed overlap holds under this many times the heaviest body's weight
+VERTICES = 8  # a rectangle's contact points: corners and edge midpoints (two blocks side by side at one height touch at their edges' midpoints, not at corners)
 SUBSTEPS_PER_PERIOD = 20  # contact sub-steps per contact period, at least
 G_REFERENCE = 9.81  # for the stiffness where the scene has no gravity [m/s^2]
+MOUTH = 0.5  # the share of a face, at each end, whose water gives the pressure at that corner (a joint's mouth)
+JOINT_REACH = 0.5  # a face within this many l0 of another solid is closed (no water particle fits there): water only in its joints
+FIRST_MOTION = 0.1  # a body has begun to move once its centre is this fraction of its size from its start
+APPROACH_WINDOW = 1.0  # the flow over a held body is averaged over this long before the release [s]
+MOVED = 0.5  # a body has moved once its centre is this fraction of its size from its start
 
 
 @dataclass(frozen=True)
@@ -108,6 +138,11 @@ class Body:
         depth = chebyshev_depth(inside, open_edges=True)  # the grid is the disc's bounding box
         return centres[inside], depth[inside]
 
+    @property
+    def size(self) -> float:
+        """The body's least extent: a rectangle's shorter side, a disc's diameter [m]."""
+        return min(self.width, self.height) if self.shape == "rectangle" else 2.0 * self.radius
+
     def rotation(self) -> np.ndarray:
         c, s = math.cos(self.angle), math.sin(self.angle)
         return np.array([[c, -s], [s, c]])
@@ -163,6 +198,8 @@ class RigidBodies(Effect):
                   high=1, open_low=True),
         Parameter("body_overlap", float, 0.01, "the contacts' allowed overlap under ten times a body's weight, in l0",
                   field="overlap", low=0, high=0.5, open_low=True),
+        Parameter("body_force_time", float, 0.0, "the water's force on a body, averaged (exponentially) over this "
+                  "time [s]: 0, the force of each step", field="force_time", low=0, high=1),
     )
     bodies: tuple = ()
     obstacles: tuple = ()  # tmps.geometry.Box
@@ -172,6 +209,8 @@ class RigidBodies(Effect):
     friction: float = 0.6
     restitution: float = 0.2
     overlap: float = 0.01
+    force_time: float = 0.0
+    hold: bool = False  # held in place until the runtime's release()
 
     def grid_options(self) -> dict:
         return {"moving_walls": True}  # the bodies' WALL and DUMMY particles move: the lists must see it
@@ -183,6 +222,36 @@ class RigidBodies(Effect):
         kinds = np.where(depth[keep] == 1, Kind.WALL, Kind.DUMMY).astype(np.int32)
         return offsets[keep], kinds
 
+    def particle_ids(self) -> tuple:
+        """The bodies' particle ids, [first, end)."""
+        return self.first_id, self.first_id + sum(len(self.particles_of(body)[0]) for body in self.bodies)
+
+    def owners(self) -> np.ndarray:
+        """The body of each body particle, in id order."""
+        return np.concatenate([np.full(len(self.particles_of(body)[0]), b, np.int32) for b, body in enumerate(self.bodies)])
+
+    def faces_of(self, body: Body) -> tuple:
+        """Per particle of ``particles_of``, a bit mask of the rectangle's faces it lies on (bit e:
+        face e, from vertex e to e + 1: bottom, right, top, left; 0 for a disc's), and a bit mask of
+        the faces' ends (MOUTH of the face at each corner): bit 2e, the end of face e at vertex e;
+        bit 2e + 1, at vertex e + 1."""
+        offsets, kinds = self.particles_of(body)
+        mask = np.zeros(len(offsets), np.int32)
+        if body.shape != "rectangle":
+            return mask, mask.copy()
+        hx, hy = body.half
+        edge = 0.5 * self.l0 + 1e-6 * self.l0
+        on = kinds == Kind.WALL
+        for e, hit in enumerate((offsets[:, 1] < -hy + edge, offsets[:, 0] > hx - edge, offsets[:, 1] > hy - edge,
+                                 offsets[:, 0] < -hx + edge)):
+            mask |= np.where(on & hit, 1 << e, 0).astype(np.int32)
+        along = (offsets[:, 0] / hx, offsets[:, 1] / hy, -offsets[:, 0] / hx, -offsets[:, 1] / hy)  # -1 at vertex e, +1 at e + 1
+        ends = np.zeros(len(offsets), np.int32)
+        for e, t in enumerate(along):
+            ends |= np.where(t < -(1.0 - 2.0 * MOUTH), 1 << (2 * e), 0).astype(np.int32)
+            ends |= np.where(t > 1.0 - 2.0 * MOUTH, 1 << (2 * e + 1), 0).astype(np.int32)
+        return mask, ends
+
     def mass_and_inertia(self, body: Body) -> tuple:
         """Mass and moment of inertia about the centre per unit width, from every node of the shape."""
         offsets, _ = body.nodes(self.l0)
@@ -190,7 +259,7 @@ class RigidBodies(Effect):
         return m * len(offsets), m * float(np.sum(offsets ** 2) + len(offsets) * self.l0 ** 2 / 6.0)
 
 
-def place_bodies(particles, bodies, obstacles, p, dummy_layers: int):
+def place_bodies(particles, bodies, obstacles, p, dummy_layers: int, hold: bool = False):
     """The scene's particles with each body's particles appended and the fluid in the way removed,
     the RigidBodies record, and how many fluid particles were removed. Bad bodies (too small, of no
     density, overlapping a solid or each other) are an InputError naming the body."""
@@ -207,7 +276,8 @@ def place_bodies(particles, bodies, obstacles, p, dummy_layers: int):
     fluid = (particles.kinds == Kind.FLUID) | (particles.kinds == Kind.INFLOW)
     keep = np.ones(len(particles), bool)
     record = RigidBodies(bodies=bodies, obstacles=tuple(obstacles), first_id=0, l0=l0, layers=1 + dummy_layers,
-                         friction=p.body_friction, restitution=p.body_restitution, overlap=p.body_overlap)
+                         friction=p.body_friction, restitution=p.body_restitution, overlap=p.body_overlap,
+                         force_time=p.body_force_time, hold=hold)
     positions, kinds, velocities = [], [], []
     for body in bodies:
         offsets, body_kinds = record.particles_of(body)
@@ -236,6 +306,12 @@ def _cross(a, b):
 
 
 @ti.func
+def _face_normal(e: ti.template()):
+    """The outward normal of a rectangle's face e (from vertex e to e + 1) in the body's frame."""
+    return ti.math.vec2(ti.static((0.0, 1.0, 0.0, -1.0)[e]), ti.static((-1.0, 0.0, 1.0, 0.0)[e]))
+
+
+@ti.func
 def _spin(omega, r):
     """omega x r in the plane."""
     return ti.math.vec2(-omega * r.y, omega * r.x)
@@ -251,9 +327,11 @@ class RigidBodiesRuntime(EffectRuntime):
         self.n_bodies = nb = len(bodies)
         shapes = list(bodies) + [box_body(box) for box in record.obstacles]
         self.n_shapes = ns = len(shapes)
-        offsets, owners = [], []
+        offsets, owners, faces, ranges = [], [], [], np.zeros((max(nb, 1), 2), np.int32)
         for b, body in enumerate(bodies):
             o, _ = record.particles_of(body)
+            ranges[b] = (sum(len(x) for x in offsets), len(o))
+            faces.append(record.faces_of(body))
             offsets.append(o)
             owners.append(np.full(len(o), b, np.int32))
         offsets = np.concatenate(offsets) if offsets else np.zeros((0, 2))
@@ -269,6 +347,7 @@ class RigidBodiesRuntime(EffectRuntime):
         self.zeta = -log_e / math.sqrt(math.pi ** 2 + log_e ** 2)
         self.h_max = 2.0 * math.pi * math.sqrt(m_min / self.k_n) / SUBSTEPS_PER_PERIOD
         self.mu = float(record.friction)
+        self.force_time = float(record.force_time)
         # body state, dynamic bodies first, then the fixed solids as shapes of infinite mass
         vec = ti.math.vec2
         self.x = vec.field(shape=ns)
@@ -283,16 +362,24 @@ class RigidBodiesRuntime(EffectRuntime):
         self.t_fluid = ti.field(float, shape=nb)
         self.f_viscous = vec.field(shape=nb)
         self.t_viscous = ti.field(float, shape=nb)
+        self.f_moving = vec.field(shape=nb)  # the water's force and torque that move the body (force_time's average)
+        self.t_moving = ti.field(float, shape=nb)
+        self.f_joints = vec.field(shape=nb)  # the part of f_fluid from the water in the joints
+        self.t_joints = ti.field(float, shape=nb)
+        self.range = ti.field(ti.i32, shape=(max(nb, 1), 2))  # each body's first particle (in body numbering) and count
+        self.free = ti.field(ti.i32, shape=())  # 0 while held
         self.f_contact = vec.field(shape=nb)  # contact force and torque, the mean over the step's sub-steps
         self.t_contact = ti.field(float, shape=nb)
         self.f_sub = vec.field(shape=ns)  # contact force and torque of one sub-step
         self.t_sub = ti.field(float, shape=ns)
-        self.xi = vec.field(shape=(ns, 4, ns))  # tangential springs: (vertex owner, vertex, other shape)
+        self.xi = vec.field(shape=(ns, VERTICES, ns))  # tangential springs: (vertex owner, vertex, other shape)
         self.largest_overlap = ti.field(float, shape=())  # the run's deepest contact [m]
         self.offset = vec.field(shape=max(npart, 1))
         self.owner = ti.field(ti.i32, shape=max(npart, 1))
         self.slot = ti.field(ti.i32, shape=max(npart, 1))  # the particle slot of body particle k
         self.force = vec.field(shape=max(npart, 1))  # each WALL particle's reaction of one pass
+        self.faces = ti.field(ti.i32, shape=max(npart, 1))  # bit e: the particle lies on face e of its rectangle
+        self.ends = ti.field(ti.i32, shape=max(npart, 1))  # bit 2e (2e + 1): in the end of face e at vertex e (e + 1)
         self._slots_at = None  # the list build the slots were found after
         self._tables = None  # filled into the fields on first use, after every field of the run is allocated
         host = {name: np.zeros(ns) for name in ("theta", "omega", "inv_mass", "inv_inertia")}
@@ -306,29 +393,44 @@ class RigidBodiesRuntime(EffectRuntime):
                 host["inv_mass"][k], host["inv_inertia"][k] = 1.0 / m, 1.0 / inertia
         real = solver.state.numpy_real
         self._tables = {"x": xy.astype(real), "v": velocity.astype(real), "half": half.astype(real), "shape": kind,
+                        "range": ranges, "free": np.array(0 if record.hold else 1, np.int32),
                         **{name: values.astype(real) for name, values in host.items()}}
         if npart:
-            self._tables.update(offset=offsets.astype(real), owner=np.concatenate(owners))
+            self._tables.update(offset=offsets.astype(real), owner=np.concatenate(owners),
+                                faces=np.concatenate([m for m, _ in faces]).astype(np.int32),
+                                ends=np.concatenate([h for _, h in faces]).astype(np.int32))
         self.g = tuple(float(a) for a in solver.g) if solver.gravity else (0.0, 0.0)
         self.viscous = solver.viscosity and not solver.free_slip
         self.mass_of_water = ph.rho * ph.l0 ** 2  # a particle's mass per unit width
+        self.rho = ph.rho
+        self.serial = solver.serial
+        self.joint_reach = JOINT_REACH * record.l0
+        self.released_at = None if record.hold else 0.0  # [s]
         self.steps = 0
 
     # ---- the body particles' slots (the lists' builds reorder the particles) ----
 
-    @ti.kernel
-    def _find_slots(self):
-        for i in range(self.solver.state.n_live[None]):
+    @ti.func
+    def slot_loops(self, go):
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for i in range(ti.select(go, self.solver.state.n_live[None], 0)):
             k = self.particles[i].id - self.first_id
             kind = self.particles[i].kind
             if 0 <= k < self.n_particles and (kind == WALL or kind == DUMMY):
                 self.slot[k] = i
 
+    @ti.kernel
+    def _find_slots(self):
+        self.slot_loops(True)
+
     def _load(self) -> None:
         """The bodies' tables and initial poses into their fields, once."""
         if self._tables is not None:
             for name, values in self._tables.items():
-                getattr(self, name).from_numpy(values)
+                if name == "free":
+                    self.free[None] = int(values)
+                else:
+                    getattr(self, name).from_numpy(values)
             self._tables = None
 
     def _slots(self) -> None:
@@ -357,11 +459,12 @@ class RigidBodiesRuntime(EffectRuntime):
             term = self.solver._pressure_gradient_term(i, j, rij, r, inv_r)
         return term
 
-    @ti.kernel
-    def _react(self, lists: ti.template(), pressure: ti.template(), forces: ti.template(), torques: ti.template()):
+    @ti.func
+    def _react(self, lists: ti.template(), pressure: ti.template(), forces: ti.template(), torques: ti.template(), go):
         """Each body WALL particle's reaction to the water (pressure: of (3); else of (4)), summed per
         body in a fixed order (serially), so that runs repeat bit for bit."""
-        for k in range(self.n_particles):
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for k in range(ti.select(go, self.n_particles, 0)):
             i = self.slot[k]
             f = ti.math.vec2(0.0)
             if self.particles[i].kind == WALL:
@@ -374,31 +477,154 @@ class RigidBodiesRuntime(EffectRuntime):
                                                                        ti.math.vec2(0.0))
                     f = self.mass_of_water * self.solver.lap_coeff * s  # the water gains m lap_coeff nu w (v_body - v_water)
             self.force[k] = f
-        for b in range(self.n_bodies):
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for b in range(ti.select(go, self.n_bodies, 0)):
             forces[b] = ti.math.vec2(0.0)
             torques[b] = 0.0
         ti.loop_config(serialize=True)
-        for k in range(self.n_particles):
+        for k in range(ti.select(go, self.n_particles, 0)):
             b = self.owner[k]
             forces[b] += self.force[k]
             torques[b] += _cross(self.particles[self.slot[k]].x - self.x[b], self.force[k])
 
+    # ---- in the step: inside the solver's one-launch step (in_step), or as kernels of their own ----
+
+    in_step = True
+
+    @ti.func
+    def viscous_loops(self, lists: ti.template()):
+        """Before the prediction, at r^n: the viscous reaction (4)."""
+        if ti.static(self.viscous):
+            self._react(lists, False, self.f_viscous, self.t_viscous, True)
+
+    @ti.func
+    def pressure_loops(self, lists: ti.template(), go):
+        """After the pressure, at r*: the pressure reaction (3), the joints' pressure, the viscous reaction added."""
+        self._react(lists, True, self.f_fluid, self.t_fluid, go)
+        self._joints_and_viscous(lists, go)
+
+    @ti.func
+    def motion_loops(self, go):
+        """After the correction: the bodies moved over the step and their particles placed; returns
+        the largest move of a body particle since the lists were built."""
+        self._advance(go)
+        return self._place(go)
+
+    @ti.kernel
+    def _viscous_kernel(self, lists: ti.template()):
+        self.viscous_loops(lists)
+
+    @ti.kernel
+    def _pressure_kernel(self, lists: ti.template()):
+        self.pressure_loops(lists, True)
+
+    @ti.kernel
+    def _motion_kernel(self) -> float:
+        return self.motion_loops(True)
+
     def before_predict(self) -> None:
         self._slots()
-        if self.viscous:
-            self._react(self.solver.grid.lists, False, self.f_viscous, self.t_viscous)
+        if not self.solver.one_launch_due():  # else the one-launch step runs viscous_loops
+            self._viscous_kernel(self.solver.grid.lists)
 
     def after_pressure(self) -> None:
         self._slots()
-        self._react(self.solver.grid.lists, True, self.f_fluid, self.t_fluid)
-        if self.viscous:
-            self._add_viscous()
+        self._pressure_kernel(self.solver.grid.lists)
 
-    @ti.kernel
-    def _add_viscous(self):
-        for b in range(self.n_bodies):
-            self.f_fluid[b] += self.f_viscous[b]
-            self.t_fluid[b] += self.t_viscous[b]
+    # ---- the water in the joints ----
+
+    @ti.func
+    def _inside_other(self, b, q):
+        """True if point q lies inside a shape other than body b."""
+        inside = False
+        for s in range(self.n_shapes):
+            if s != b and (q - self.x[s]).norm() <= self.half[s].norm():  # inside its bounding circle
+                if self.shape[s] == RECTANGLE:
+                    into, _, _ = self._into_rectangle(q, s)
+                    if into:
+                        inside = True
+                elif (q - self.x[s]).norm() < self.half[s].x:
+                    inside = True
+        return inside
+
+    @ti.func
+    def _joints_and_viscous(self, lists: ti.template(), go):
+        """The water's force in each rectangle's closed faces (the module's docstring), added to the
+        water's force with the viscous reaction of before_predict."""
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for b in range(ti.select(go, self.n_bodies, 0)):
+            f, torque = ti.math.vec2(0.0), 0.0
+            if self.shape[b] == RECTANGLE:
+                p = ti.Vector([0.0, 0.0, 0.0, 0.0])
+                known = ti.Vector([0, 0, 0, 0])
+                corner = ti.Matrix([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+                closed = ti.Vector([0, 0, 0, 0])  # faces: vertex v to v + 1
+                co, sn = ti.cos(self.theta[b]), ti.sin(self.theta[b])
+                for e in ti.static(range(4)):
+                    a, c = self._corner(b, e), self._corner(b, (e + 1) % 4)
+                    normal = _rotate(_face_normal(e), co, sn)
+                    if self._inside_other(b, 0.5 * (a + c) + self.joint_reach * normal):
+                        closed[e] = 1
+                # the water's pressure reaction (3) on each end of each face: row 2e the end at vertex e,
+                # row 2e + 1 the end at vertex e + 1
+                end_force = ti.Matrix([[0.0, 0.0] for _ in ti.static(range(8))])
+                end_count = ti.Vector([0 for _ in ti.static(range(8))])
+                first, count = self.range[b, 0], self.range[b, 1]
+                for k in range(first, first + count):
+                    for h in ti.static(range(8)):
+                        if self.faces[k] & (1 << (h // 2)) and self.ends[k] & (1 << h):
+                            end_force[h, 0] += self.force[k].x
+                            end_force[h, 1] += self.force[k].y
+                            end_count[h] += 1
+                for v in ti.static(range(4)):
+                    x = self._corner(b, v)
+                    corner[v, 0], corner[v, 1] = x.x, x.y
+                for v in ti.static(range(4)):
+                    # a corner on an open face the water touches takes the mean pressure of that face's
+                    # end at the corner (the joint's mouth), carried from the end's middle to the corner
+                    total, faces_open = 0.0, 0
+                    for e, h in ti.static(((v, 2 * v), ((v + 3) % 4, 2 * ((v + 3) % 4) + 1))):
+                        push = ti.math.vec2(end_force[h, 0], end_force[h, 1])
+                        if closed[e] == 0 and push.norm() > 0.0:
+                            a, c = self._corner(b, e), self._corner(b, (e + 1) % 4)
+                            normal = _rotate(_face_normal(e), co, sn)
+                            x = ti.math.vec2(corner[v, 0], corner[v, 1])
+                            middle = x + MOUTH * (0.5 * (a + c) - x)  # the end's middle
+                            length = end_count[h] * self.record.l0  # the end's particles' share of the face
+                            total += -push.dot(normal) / length + self.rho * ti.math.vec2(self.g).dot(x - middle)
+                            faces_open += 1
+                    if faces_open > 0:
+                        p[v], known[v] = total / faces_open, 1
+                for _ in ti.static(range(2)):  # down the joints: a corner without water from its face's other end
+                    for e in ti.static(range(4)):
+                        a, c = ti.static(e, (e + 1) % 4)
+                        xa = ti.math.vec2(corner[a, 0], corner[a, 1])
+                        xc = ti.math.vec2(corner[c, 0], corner[c, 1])
+                        down = self.rho * ti.math.vec2(self.g).dot(xc - xa)  # p(xc) - p(xa) in still water
+                        if known[a] == 1 and known[c] == 0:
+                            p[c], known[c] = p[a] + down, 1
+                        elif known[c] == 1 and known[a] == 0:
+                            p[a], known[a] = p[c] - down, 1
+                for e in ti.static(range(4)):
+                    a, c = ti.static(e, (e + 1) % 4)
+                    if closed[e] == 1 and known[a] == 1 and known[c] == 1:
+                        pa, pc = ti.max(p[a], 0.0), ti.max(p[c], 0.0)
+                        xa = ti.math.vec2(corner[a, 0], corner[a, 1])
+                        xc = ti.math.vec2(corner[c, 0], corner[c, 1])
+                        normal = _rotate(_face_normal(e), co, sn)
+                        force = -(xc - xa).norm() * 0.5 * (pa + pc) * normal
+                        at = 0.5
+                        if pa + pc > 0.0:
+                            at = (pa + 2.0 * pc) / (3.0 * (pa + pc))  # the centre of a linear pressure
+                        f += force
+                        torque += _cross(xa + at * (xc - xa) - self.x[b], force)
+            self.f_joints[b] = f
+            self.t_joints[b] = torque
+            self.f_fluid[b] += f
+            self.t_fluid[b] += torque
+            if ti.static(self.viscous):
+                self.f_fluid[b] += self.f_viscous[b]
+                self.t_fluid[b] += self.t_viscous[b]
 
     # ---- contact and the bodies' motion ----
 
@@ -436,6 +662,14 @@ class RigidBodiesRuntime(EffectRuntime):
         self.t_sub[c] -= _cross(p - self.x[c], f)
 
     @ti.func
+    def _vertex(self, s, vertex):
+        """A rectangle's contact points: its corners (0-3), then its edges' midpoints (4-7)."""
+        p = self._corner(s, vertex % 4)
+        if vertex >= 4:
+            p = 0.5 * (p + self._corner(s, (vertex + 1) % 4))
+        return p
+
+    @ti.func
     def _corner(self, s, vertex):
         signs = ti.math.vec2(ti.select(vertex == 1 or vertex == 2, 1.0, -1.0), ti.select(vertex >= 2, 1.0, -1.0))
         c, sn = ti.cos(self.theta[s]), ti.sin(self.theta[s])
@@ -463,10 +697,14 @@ class RigidBodiesRuntime(EffectRuntime):
             self.t_sub[s] = 0.0
         for a in range(self.n_shapes):
             for c in range(self.n_shapes):
-                if a != c and (a < self.n_bodies or c < self.n_bodies):
+                apart = (self.x[a] - self.x[c]).norm() > self.half[a].norm() + self.half[c].norm()  # bounding circles
+                if a != c and (a < self.n_bodies or c < self.n_bodies) and apart:
+                    for vertex in ti.static(range(VERTICES)):
+                        self.xi[a, vertex, c] = ti.math.vec2(0.0)
+                elif a != c and (a < self.n_bodies or c < self.n_bodies):
                     if self.shape[a] == RECTANGLE and self.shape[c] == RECTANGLE:
-                        for vertex in range(4):
-                            p = self._corner(a, vertex)
+                        for vertex in range(VERTICES):
+                            p = self._vertex(a, vertex)
                             inside, depth, n = self._into_rectangle(p, c)
                             if inside:
                                 self._apply(a, c, vertex, p, n, depth, h)
@@ -500,45 +738,65 @@ class RigidBodiesRuntime(EffectRuntime):
                         else:
                             self.xi[a, 0, c] = ti.math.vec2(0.0)
 
-    @ti.kernel
-    def _advance(self):
+    @ti.func
+    def _advance(self, go):
         """The bodies' motion over the step just taken, in sub-steps of at most h_max: contact
         forces, then V, omega, X, theta by symplectic Euler; the contact force's mean over them."""
         dt = self.solver.dt_field[None]
         n_sub = ti.max(1, ti.cast(ti.ceil(dt / self.h_max), ti.i32))
         h = dt / n_sub
-        for b in range(self.n_bodies):
+        keep = 0.0  # the share of the force's average that stays from the step before
+        if ti.static(self.force_time > 0):
+            keep = ti.exp(-dt / self.force_time)
+        ti.loop_config(serialize=self.serial)
+        for b in range(ti.select(go, self.n_bodies, 0)):
+            self.f_moving[b] = keep * self.f_moving[b] + (1.0 - keep) * self.f_fluid[b]
+            self.t_moving[b] = keep * self.t_moving[b] + (1.0 - keep) * self.t_fluid[b]
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for b in range(ti.select(go, self.n_bodies, 0)):
             self.f_contact[b] = ti.math.vec2(0.0)
             self.t_contact[b] = 0.0
         ti.loop_config(serialize=True)
-        for _ in range(n_sub):
+        for _ in range(ti.select(go, n_sub, 0)):
             self._contacts(h)
             for b in range(self.n_bodies):
-                acc = (self.f_fluid[b] + self.f_sub[b]) * self.inv_mass[b] + ti.math.vec2(self.g)
+                acc = (self.f_moving[b] + self.f_sub[b]) * self.inv_mass[b] + ti.math.vec2(self.g)
+                if self.free[None] == 0:  # held: the forces are measured, the body stays
+                    acc, self.v[b], self.omega[b] = ti.math.vec2(0.0), ti.math.vec2(0.0), 0.0
                 self.v[b] += h * acc
-                self.omega[b] += h * (self.t_fluid[b] + self.t_sub[b]) * self.inv_inertia[b]
+                self.omega[b] += h * (self.t_moving[b] + self.t_sub[b]) * self.inv_inertia[b] * self.free[None]
                 self.x[b] += h * self.v[b]
                 self.theta[b] += h * self.omega[b]
                 self.f_contact[b] += self.f_sub[b] / n_sub
                 self.t_contact[b] += self.t_sub[b] / n_sub
 
-    @ti.kernel
-    def _place(self):
-        """Each body particle from its body's pose: x = X + R offset, v = V + omega x (x - X)."""
-        for k in range(self.n_particles):
+    @ti.func
+    def _place(self, go):
+        """Each body particle from its body's pose: x = X + R offset, v = V + omega x (x - X).
+        Returns the largest move of a body particle since the lists were built."""
+        moved = 0.0
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for k in range(ti.select(go, self.n_particles, 0)):
             b, i = self.owner[k], self.slot[k]
             r = _rotate(self.offset[k], ti.cos(self.theta[b]), ti.sin(self.theta[b]))
             self.particles[i].x = self.x[b] + r
             self.particles[i].v = self.v[b] + _spin(self.omega[b], r)
+            ti.atomic_max(moved, self.solver.grid.move_of(self.particles, i))
+        return moved
 
     def after_correct(self) -> bool:
         self._slots()
-        self._advance()
-        self._place()
-        self.steps += 1
+        self._motion_kernel()
         return True
 
     # ---- for the run around the step ----
+
+    def release(self, t: float) -> None:
+        """Let held bodies move from time t on."""
+        self._load()
+        if self.released_at is None:
+            self.free[None] = 1
+            self.released_at = float(t)
 
     def state(self) -> dict:
         """Each body's pose, velocity and the forces of the last step, as numpy arrays."""
@@ -547,22 +805,29 @@ class RigidBodiesRuntime(EffectRuntime):
         return {"x": self.x.to_numpy()[:nb], "theta": self.theta.to_numpy()[:nb], "v": self.v.to_numpy()[:nb],
                 "omega": self.omega.to_numpy()[:nb], "f_fluid": self.f_fluid.to_numpy(),
                 "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
-                "t_contact": self.t_contact.to_numpy()}
+                "t_contact": self.t_contact.to_numpy(), "f_joints": self.f_joints.to_numpy()}
 
     def export_state(self) -> dict:
         self._load()
         return {"x": self.x.to_numpy(), "theta": self.theta.to_numpy(), "v": self.v.to_numpy(),
                 "omega": self.omega.to_numpy(), "xi": self.xi.to_numpy(), "f_fluid": self.f_fluid.to_numpy(),
                 "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
-                "t_contact": self.t_contact.to_numpy(), "largest_overlap": np.array(self.largest_overlap[None])}
+                "t_contact": self.t_contact.to_numpy(), "largest_overlap": np.array(self.largest_overlap[None]),
+                "f_joints": self.f_joints.to_numpy(), "t_joints": self.t_joints.to_numpy(),
+                "f_moving": self.f_moving.to_numpy(), "t_moving": self.t_moving.to_numpy(), "free": np.array(self.free[None]),
+                "released_at": np.array(np.nan if self.released_at is None else self.released_at)}
 
     def import_state(self, data: dict) -> None:
         self._load()
         if not data:
             return
-        for name in ("x", "theta", "v", "omega", "xi", "f_fluid", "t_fluid", "f_contact", "t_contact"):
+        for name in ("x", "theta", "v", "omega", "xi", "f_fluid", "t_fluid", "f_contact", "t_contact", "f_joints",
+                     "t_joints", "f_moving", "t_moving"):
             getattr(self, name).from_numpy(np.asarray(data[name]))
         self.largest_overlap[None] = float(data["largest_overlap"])
+        self.free[None] = int(data["free"])
+        released = float(data["released_at"])
+        self.released_at = None if math.isnan(released) else released
         self._slots_at = None
 
     def figures(self) -> dict:
@@ -573,37 +838,176 @@ class RigidBodiesRuntime(EffectRuntime):
                 "bodies_final_x_m": s["x"].tolist(), "bodies_final_theta_rad": s["theta"].tolist()}
 
 
-class BodyLog(Probe):
-    """The scene's bodies, every ``interval`` s: each body's pose, velocity, the water's force and the
-    contact force, written to ``bodies.csv``; in the summary each body's start, end and
-    displacement (the deepest contact is the effect's own figure)."""
+def verdict(moved: int, count: int) -> str:
+    """The apron's verdict: "apron held" if no block moved, "apron failed" if half of them or more
+    moved, else "N of M blocks moved"."""
+    if moved == 0:
+        return "apron held"
+    if 2 * moved >= count:
+        return "apron failed"
+    return f"{moved} of {count} blocks moved"
 
-    def __init__(self, interval: float = 0.01):
-        self.interval = interval
-        self.rows = []  # (t, body, x, y, theta, u, v, omega, fluid fx, fy, contact fx, fy)
+
+def release_bodies(sim, t: float) -> None:
+    """Let the scene's held bodies move from time t on (a hook for the flume's observation)."""
+    runtime = sim.solver.runtime(RigidBodies.name)
+    if runtime is not None:
+        runtime.release(t)
+
+
+class ReleaseAt(Probe):
+    """Releases the scene's held bodies at time ``t`` [s] (a body laid on the floor of a tank waits
+    there while the water's pressure settles)."""
+
+    def __init__(self, t: float, interval: float = 0.01):
+        self.t, self.interval = t, interval
 
     def __call__(self, sim) -> None:
-        self.sample(sim, None)  # the bodies' state only: no snapshot of the particles
+        self.sample(sim, None)
+
+    def sample(self, sim, snap) -> None:
+        if sim.solver.time >= self.t - 1e-12:
+            release_bodies(sim, sim.solver.time)
+
+    def write(self, out_dir) -> dict:
+        return {}
+
+
+class BodyLog(Probe):
+    """The scene's bodies, every ``interval`` s: each body's pose, velocity, the water's force (and
+    the part of it in the joints) and the contact force, written to ``bodies.csv``. In the summary,
+    per body its start, end, displacement, whether it moved (its centre more than MOVED of its size
+    from where it was released) and when it began to move (more than FIRST_MOTION of its size, or
+    turned by more than FIRST_MOTION rad), in seconds after the release; and the verdict.
+
+    With ``approach`` (held bodies), also the flow that meets each body while it is held: the mean
+    speed of the water in a layer one body size deep above it, over the last APPROACH_WINDOW s before
+    the release (a fixed bed of the same shape), in the summary as ``approach_speed_m_per_s``."""
+
+    def __init__(self, interval: float = 0.01, approach: bool = False):
+        self.interval = interval
+        self.approach = approach
+        self.rows = []  # (t, body, x, y, theta, u, v, omega, fluid fx, fy, contact fx, fy, joints fx, fy)
+        self.shapes = ()  # the scene's Body records
+        self.released_at = None
+        self.speeds = deque()  # (t, per body the mean water speed above it) while held
+        self.approach_speed = None  # per body, frozen at the release
+
+    def __call__(self, sim) -> None:
+        if self.approach and self.approach_speed is None:
+            self.sample(sim, sim.snapshot())
+        else:
+            self.sample(sim, None)  # the bodies' state only: no snapshot of the particles
 
     def sample(self, sim, snap) -> None:
         runtime = sim.solver.runtime(RigidBodies.name)
+        self.shapes = runtime.record.bodies
         s = runtime.state()
         t = sim.solver.time
+        if snap is not None and runtime.released_at is None:
+            self.speeds.append((t, self.speeds_above(snap, s["x"])))
+            while self.speeds and self.speeds[0][0] < t - APPROACH_WINDOW - 1e-9:
+                self.speeds.popleft()
+        if runtime.released_at is not None and self.released_at is None and self.speeds:
+            self.approach_speed = np.nanmean(np.array([v for _, v in self.speeds]), axis=0).tolist()
+        self.released_at = runtime.released_at
         for b in range(runtime.n_bodies):
             self.rows.append((t, b, *s["x"][b], s["theta"][b], *s["v"][b], s["omega"][b], *s["f_fluid"][b],
-                              *s["f_contact"][b]))
+                              *s["f_contact"][b], *s["f_joints"][b]))
+
+    def speeds_above(self, snap, centres) -> np.ndarray:
+        """Per body, the mean speed of the water in the layer one body size deep above it (NaN: dry)."""
+        water = snap["kind"] == Kind.FLUID
+        x, v = snap["x"][water].astype(float), snap["v"][water].astype(float)
+        speed = np.hypot(v[:, 0], v[:, 1])
+        out = np.full(len(self.shapes), np.nan)
+        for b, body in enumerate(self.shapes):
+            hx, hy = body.half
+            cx, cy = centres[b]
+            above = (np.abs(x[:, 0] - cx) <= hx) & (x[:, 1] > cy + hy) & (x[:, 1] <= cy + hy + body.size)
+            if above.any():
+                out[b] = speed[above].mean()
+        return out
 
     def write(self, out_dir) -> dict:
         header = ["t_s", "id", "x_m", "y_m", "theta_rad", "u_m_per_s", "v_m_per_s", "omega_rad_per_s",
-                  "fluid_fx_N_per_m", "fluid_fy_N_per_m", "contact_fx_N_per_m", "contact_fy_N_per_m"]
+                  "fluid_fx_N_per_m", "fluid_fy_N_per_m", "contact_fx_N_per_m", "contact_fy_N_per_m",
+                  "joints_fx_N_per_m", "joints_fy_N_per_m"]
         write_csv(out_dir / "bodies.csv", header, [(f"{r[0]:.5f}", r[1], *(f"{v:.6g}" for v in r[2:])) for r in self.rows])
         if not self.rows:
             return {}
         rows = np.array(self.rows, float)
-        out = {"bodies": []}
+        released = self.released_at
+        per_body = []
         for b in np.unique(rows[:, 1]).astype(int):
             mine = rows[rows[:, 1] == b]
-            out["bodies"].append({"id": int(b), "start_m": mine[0, 2:4].tolist(), "end_m": mine[-1, 2:4].tolist(),
-                                  "theta_end_rad": float(mine[-1, 4]),
-                                  "displacement_m": float(np.hypot(*(mine[-1, 2:4] - mine[0, 2:4])))})
+            after = mine[mine[:, 0] >= released] if released is not None else mine[:0]
+            start = after[0] if len(after) else mine[0]
+            shift = np.hypot(*(mine[:, 2:4] - start[2:4]).T)
+            turn = np.abs(mine[:, 4] - start[4])
+            size = self.shapes[b].size
+            began = np.nonzero((after[:, 0] >= 0) & ((np.hypot(*(after[:, 2:4] - start[2:4]).T) > FIRST_MOTION * size)
+                                                    | (np.abs(after[:, 4] - start[4]) > FIRST_MOTION)))[0]
+            per_body.append({"id": int(b), "size_m": size, "start_m": start[2:4].tolist(), "end_m": mine[-1, 2:4].tolist(),
+                             "theta_end_rad": float(mine[-1, 4]), "displacement_m": float(shift[-1]),
+                             "largest_displacement_m": float(shift.max()), "largest_turn_rad": float(turn.max()),
+                             "moved": bool(shift.max() > MOVED * size),
+                             "t_first_motion_s": float(after[began[0], 0] - released) if len(began) else None,
+                             "approach_speed_m_per_s": (self.approach_speed[b] if self.approach_speed is not None
+                                                        else None)})
+        moved = sum(b["moved"] for b in per_body)
+        self.figure(out_dir / "bodies.png", rows)
+        first = [b for b in per_body if b["t_first_motion_s"] is not None]
+        first = min(first, key=lambda b: b["t_first_motion_s"]) if first else None
+        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": verdict(moved, len(per_body)),
+                           "released_at_s": released, "observed_s": float(rows[-1, 0] - released) if released is not None else 0.0,
+                           "first_to_move": first["id"] if first else None,
+                           "t_first_motion_s": first["t_first_motion_s"] if first else None,
+                           "rule": f"moved: centre more than {MOVED:g} of the block's size from where it was released; "
+                                   f"first motion: {FIRST_MOTION:g} of its size or {FIRST_MOTION:g} rad; failed: half "
+                                   f"the blocks or more moved",
+                           "blocks": per_body}}
+
+    def outlines(self) -> list:
+        """Each body's outline (corners [m]) at the release and at the end, for the flume's figure."""
+        if not self.rows:
+            return []
+        rows = np.array(self.rows, float)
+        t0 = self.released_at if self.released_at is not None else rows[0, 0]
+        out = []
+        for b, body in enumerate(self.shapes):
+            mine = rows[rows[:, 1] == b]
+            start = mine[np.searchsorted(mine[:, 0], t0 - 1e-12)] if t0 <= mine[-1, 0] else mine[-1]
+            poses = [replace(body, x=float(r[2]), y=float(r[3]), angle=float(r[4])) for r in (start, mine[-1])]
+            out.append(tuple(pose.corners() if pose.shape == "rectangle" else _circle(pose) for pose in poses))
         return out
+
+    def figure(self, path, rows) -> None:
+        """Each body's displacement from where it was released against time."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        t0 = self.released_at if self.released_at is not None else rows[0, 0]
+        fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+        for b, body in enumerate(self.shapes):
+            mine = rows[(rows[:, 1] == b) & (rows[:, 0] >= t0 - 1e-12)]
+            if len(mine):
+                shift = np.hypot(*(mine[:, 2:4] - mine[0, 2:4]).T)
+                ax.plot(mine[:, 0] - t0, 100 * shift, lw=1, label=f"block {b} (x = {100 * body.x:.1f} cm)")
+        size = min(body.size for body in self.shapes)
+        ax.axhline(100 * MOVED * size, color="0.3", ls="--", lw=1, label=f"moved: {MOVED:g} of its size")
+        ax.axhline(100 * FIRST_MOTION * size, color="0.6", ls=":", lw=1, label=f"first motion: {FIRST_MOTION:g} of its size")
+        ax.set_xlabel("time after the release [s]")
+        ax.set_ylabel("displacement of the centre [cm]")
+        ax.set_title("bodies: displacement from their place at the release", fontsize=10)
+        if len(self.shapes) <= 20:
+            ax.legend(fontsize=7, ncol=2, loc="upper left")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+
+def _circle(body: Body, points: int = 24) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, points, endpoint=False)
+    return np.stack([body.x + body.radius * np.cos(a), body.y + body.radius * np.sin(a)], -1)

@@ -14,6 +14,7 @@ import typing
 import numpy as np
 
 from tmps.effects import Inflow, Outflow
+from tmps.effects.bodies import BodyLog, ReleaseAt, place_bodies, release_bodies
 from tmps.errors import require
 from tmps.flume.gauges import Gauges
 from tmps.flume.monitor import FlumeMonitor
@@ -173,7 +174,10 @@ class FlumeGeometry:
         return np.where(np.asarray(x) < 0.0, p.h_step, 0.0)
 
 
-def build_flume(p: FlumeParams, name: str) -> Scene:
+def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None) -> Scene:
+    """The flume of ``p``; with ``bodies`` (tmps.effects.bodies.Body), those bodies in it, held
+    until the observation begins (the tailwater set and the flow steady), or until ``release_at``
+    [s] if given, then free."""
     l0 = p.l0
     inflow = Inflow(x_end=-p.upstream_length, bed=p.h_step, depth=p.h_in, velocity=p.v_in, l0=l0)
     physics = Physics.from_params(p, u_max=math.sqrt(p.v_in**2 + 2 * p.g * (p.h_step + p.h_in)), q_in=inflow.discharge)
@@ -200,21 +204,30 @@ def build_flume(p: FlumeParams, name: str) -> Scene:
     kinds[upstream & (base.positions[:, 0] < inflow.x_end)] = Kind.INFLOW
     plate = weir_plate(p, t, crest)
     keep = ~((kinds == Kind.FLUID) & (base.positions[:, 0] > p.weir_x - 0.5 * l0))  # no water in the plate
-    particles = ParticleSet(np.concatenate([base.positions[keep], plate.positions]),
-                            np.concatenate([velocities[keep], plate.velocities]),
-                            np.concatenate([kinds[keep], plate.kinds]))
-    effects = p.effects(inflow, Outflow(x_out=x_outlet))
+    flume = ParticleSet(base.positions[keep], velocities[keep], kinds[keep])
+    body_effects, removed, body_log, release = (), 0, None, ()
+    if bodies:
+        weir_wall = Box(p.weir_x, -t, x_outlet, p.wall_height)  # what the bodies touch of the weir (the crest moves)
+        flume, record, removed = place_bodies(flume, bodies, solids + (weir_wall,), p, physics.dummy_layers, hold=True)
+        body_effects, body_log = (record,), BodyLog(approach=True)
+    release = (ReleaseAt(release_at),) if bodies and release_at is not None else ()
+    particles = ParticleSet(np.concatenate([flume.positions, plate.positions]),
+                            np.concatenate([flume.velocities, plate.velocities]),
+                            np.concatenate([flume.kinds, plate.kinds]))
+    effects = p.effects(inflow, Outflow(x_out=x_outlet), *body_effects)
     pool = (p.weir_x * (max(h_init, p.h_out or 0.0, *p.h_out_levels, crest + 2 * p.critical_depth()) + 0.05)) / l0**2
     capacity = int(len(particles) + pool + 20 * inflow.rows) + 1000
     geometry = FlumeGeometry(bed_x0=x0, x_outlet=x_outlet, solids=solids)
     weir_box = Box(p.weir_x, -t, x_outlet, crest)
-    monitor = FlumeMonitor(p, physics, inflow, geometry, crest, plate_ids=range(len(base.kinds[keep]), len(particles)),
-                           plate_builder=functools.partial(weir_plate, p, t), weir_box=weir_box)
+    monitor = FlumeMonitor(p, physics, inflow, geometry, crest, plate_ids=range(len(flume.kinds), len(particles)),
+                           plate_builder=functools.partial(weir_plate, p, t), weir_box=weir_box,
+                           on_observation=(release_bodies,) if bodies and release_at is None else (),
+                           body_log=body_log)
     gauges = Gauges(sorted(set(FLUME_GAUGES_X + (p.station_x,) + tuple(p.gauges_x))),
                     list(zip(p.probe_points[0::2], p.probe_points[1::2])), physics,
                     bed_at=functools.partial(FlumeGeometry.bed_at, p))
     return Scene(name=name, params=p, physics=physics, effects=effects, particles=particles,
                  domain=Box(x0 - 2 * l0, -t - 2 * l0, x_outlet + 2 * l0, p.wall_height + 0.1),
-                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor, gauges), capacity=capacity,
-                 solids=solids + (weir_box,))
+                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor, gauges) + ((body_log,) if bodies else ()) + release,
+                 capacity=capacity, solids=solids + (weir_box,), fluid_removed_at_start=removed)
 

@@ -7,7 +7,9 @@ import numpy as np
 from tmps.output.files import save_figure
 
 
-def flume_figure(path: Path, p, x, eta, xc, yc, u, v, crest, title=""):
+def flume_figure(path: Path, p, x, eta, xc, yc, u, v, crest, title="", blocks=()):
+    """The averaged surface (top) and velocity field (bottom) of a flume run; ``blocks``: each
+    block's (corners at the start, corners at the end) [m], drawn on both panels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,6 +27,11 @@ def flume_figure(path: Path, p, x, eta, xc, yc, u, v, crest, title=""):
         ax.set_ylabel("y [cm]")
         ax.set_ylim(-2, 100 * max(np.nanmax(eta), p.h_step + p.h_in) + 4)
         ax.axvline(100 * p.station_x, color="0.5", ls=":", lw=1)
+        for k, (start, end) in enumerate(blocks):
+            ax.fill(*(100 * np.asarray(start)).T, facecolor="none", edgecolor="0.2", ls="--", lw=0.8,
+                    label="blocks at the release" if k == 0 and ax is top else None)
+            ax.fill(*(100 * np.asarray(end)).T, facecolor="tab:red", alpha=0.6, edgecolor="tab:red", lw=0.8,
+                    label="blocks at the end" if k == 0 and ax is top else None)
     top.plot(100 * x, 100 * eta, color="tab:blue", lw=1.5, label="time-averaged water surface")
     if p.h_out is not None:
         top.axhline(100 * p.h_out, color="tab:orange", ls="--", lw=1, label=f"target tailwater {100 * p.h_out:.2f} cm")

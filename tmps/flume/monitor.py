@@ -73,8 +73,11 @@ class Level:
 class FlumeMonitor(Probe):
     interval = 0.01  # sampling period [s]
 
-    def __init__(self, p, physics, inflow, geometry, crest, plate_ids, plate_builder, weir_box):
+    def __init__(self, p, physics, inflow, geometry, crest, plate_ids, plate_builder, weir_box, on_observation=(),
+                 body_log=None):
         self.p, self.physics = p, physics
+        self.on_observation = tuple(on_observation)  # hooks (sim, t), called once when the first observation begins
+        self.body_log = body_log  # the bodies' log, whose start and end poses the figure draws
         self.q_in = physics.q_in  # delivered by the inlet
         self.meter = FlumeMeasurements(p, physics, inflow, geometry)
         self.weir = WeirPlate(crest, plate_ids, plate_builder, weir_box)
@@ -116,6 +119,9 @@ class FlumeMonitor(Probe):
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
                     self.phase, level.t_steady, level.removed_at_steady = "averaging", t, sample.removed
+                    if len(self.levels) == 1:
+                        for hook in self.on_observation:
+                            hook(sim, t)
         elif self.phase == "averaging":
             if not level.short or t - level.short[-1].t0 >= regime.WINDOW:
                 level.short.append(self.meter.new_window(t, sample.removed))
@@ -223,7 +229,8 @@ class FlumeMonitor(Probe):
         })
         title = verdict["verdict"] if steady else (f"NOT STEADY (the run's last {t_avg:.2g} s, phase {self.phase}): "
                                                    f"{verdict['verdict']}")
-        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.weir.crest, title=title)
+        blocks = self.body_log.outlines() if self.body_log is not None else ()
+        flume_figure(out_dir / "figure.png", p, x, eta, xc, yc, u, v, self.weir.crest, title=title, blocks=blocks)
         return out
 
     def write_levels(self, out_dir: Path, rows: list, observations: list) -> None:

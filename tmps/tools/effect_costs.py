@@ -7,7 +7,9 @@ solver with the scene's own effects (gravity, viscosity, inflow, outflow) and th
 without probes or video. Each variant changes one thing: viscosity or inflow and outflow off
 (their cost is the reference's time less the variant's), collision, the time-step guard, the
 pressure smoothing, SPS turbulence, the extrapolated wall pressure, the second free-surface test,
-the flume's probes, the video or ParaView snapshots on (the variant's time less the reference's).
+the flume's probes, the video or ParaView snapshots on, or the same flume with an apron of blocks
+on its bed (scenes/bed_protection.py, the rigid bodies; its blocks are held at the start) (the
+variant's time less the reference's).
 Each measurement is a fresh process that steps ``warmup`` steps (kernels compile), then times
 ``steps`` steps; the variants take turns for ``rounds`` rounds, so that the machine's drift spreads
 over all of them, and the medians are compared. A busy machine only ever slows a round, so the
@@ -43,6 +45,7 @@ class Variant:
     probes: bool = False
     video: bool = False
     vtk_every: float = None  # ParaView snapshots every this many simulated seconds
+    scene: str = "plunging.py"  # the variant's scene file in scenes/
 
 
 REFERENCE = Variant("reference", "solver with gravity, viscosity, inflow, outflow and blow-up checks", sign=0)
@@ -59,6 +62,8 @@ VARIANTS = (
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
     Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
+    Variant("apron", "an apron of 15 rigid blocks (scenes/bed_protection.py): the bodies, their contact and joints",
+            scene="bed_protection.py"),
 )
 
 
@@ -70,7 +75,7 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
     from tmps.runner import Assembly
     from tmps.scene import load_scene
 
-    scene = load_scene(SCENES_DIR / "plunging.py", (f"l0={l0}",) + variant.sets)
+    scene = load_scene(SCENES_DIR / variant.scene, (f"l0={l0}",) + variant.sets)
     if variant.no_inflow:  # the inflow zone's particles stay where they are, as a wall would
         scene = replace(scene, effects=tuple(e for e in scene.effects if not isinstance(e, (Inflow, Outflow))))
     if not variant.probes:
@@ -94,13 +99,15 @@ def measure(variant: Variant, l0: float, steps: int, warmup: int, arch: str = "c
             "s_per_step": elapsed / max(timed, 1)}
 
 
-def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cpu", log=print) -> dict:
-    """Rounds of fresh processes, one per variant; returns per-variant medians and the costs."""
-    times = {v.name: [] for v in VARIANTS}
-    blow_ups = {v.name: [] for v in VARIANTS}  # the step each round's blow-up was found at
+def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cpu", log=print, only=None) -> dict:
+    """Rounds of fresh processes, one per variant (``only``: the reference and those named);
+    returns per-variant medians and the costs."""
+    variants = [v for v in VARIANTS if v is REFERENCE or not only or v.name in only]
+    times = {v.name: [] for v in variants}
+    blow_ups = {v.name: [] for v in variants}  # the step each round's blow-up was found at
     fluid = {}
     for r in range(rounds):
-        for v in VARIANTS:
+        for v in variants:
             cmd = [sys.executable, "-m", "tmps.tools.effect_costs", "--variant", v.name, "--l0", str(l0),
                    "--steps", str(steps), "--warmup", str(warmup), "--arch", arch]
             done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
@@ -120,7 +127,7 @@ def measure_all(l0: float, steps: int, warmup: int, rounds: int, arch: str = "cp
     fastest = {name: min(values) for name, values in times.items()}  # the least disturbed round
     ref, ref_fastest = median[REFERENCE.name], fastest[REFERENCE.name]
     costs = []
-    for v in VARIANTS[1:]:
+    for v in variants[1:]:
         cost = v.sign * (median[v.name] - ref)
         cost_fastest = v.sign * (fastest[v.name] - ref_fastest)
         costs.append({"effect": v.effect, "variant": v.name, "ms_per_step_variant": 1e3 * median[v.name],
@@ -166,6 +173,7 @@ def main(argv=None) -> int:
     ap.add_argument("--arch", choices=["cpu", "cuda", "vulkan"], default="cpu")
     ap.add_argument("--variant", choices=[v.name for v in VARIANTS], default=None,
                     help="measure one variant in this process and print it as JSON")
+    ap.add_argument("--only", default="", help="measure only these variants (comma-separated names) beside the reference")
     ap.add_argument("--out", type=Path, default=None, help="also write effect_costs.json and .md there")
     args = ap.parse_args(argv)
     for name, value, low in (("--l0", args.l0, 0.0), ("--steps", args.steps, 0), ("--rounds", args.rounds, 0)):
@@ -184,7 +192,11 @@ def main(argv=None) -> int:
         variant = next(v for v in VARIANTS if v.name == args.variant)
         print(json.dumps(measure(variant, args.l0, args.steps, args.warmup, args.arch)))
         return 0
-    result = measure_all(args.l0, args.steps, args.warmup, args.rounds, args.arch)
+    only = [name.strip() for name in args.only.split(",") if name.strip()]
+    unknown = sorted(set(only) - {v.name for v in VARIANTS})
+    if unknown:
+        ap.error(f"--only {args.only}: unknown variants {unknown}; choose among {[v.name for v in VARIANTS[1:]]}")
+    result = measure_all(args.l0, args.steps, args.warmup, args.rounds, args.arch, only=only)
     print(table(result))
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

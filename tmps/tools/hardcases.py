@@ -38,6 +38,9 @@ CASES = {
     "fast_jet_on_a_wall": HardCase(
         "jet_impact.py", ("t_end=0.6",), False, 2 * math.sqrt(3.0**2 + 2 * G * 0.17),
         "2 x the 3 m/s jet after its fall"),
+    "blocks_under_a_fast_jet": HardCase(
+        "jet_impact.py", ("t_end=0.6", "blocks=4"), False, 2 * math.sqrt(3.0**2 + 2 * G * 0.17),
+        "2 x the 3 m/s jet after its fall"),
     # the tank's walls above the highest point a particle under the speed bound can reach (the pool's
     # 0.1 m + (2 sqrt(2 g 0.4))^2 / 2 g = 1.7 m): a splash drop over the default 0.7 m walls (one, on an
     # Intel Xeon, rose to 1.02 m and left over the left wall) is not lost through a wall, and one that

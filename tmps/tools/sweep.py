@@ -111,6 +111,10 @@ def figures_of(summary: dict) -> dict:
     regime = summary.get("probes", {}).get("regime")
     if isinstance(regime, dict):
         out["regime"] = regime.get("verdict")
+    bodies = summary.get("probes", {}).get("bodies")
+    if isinstance(bodies, dict):  # a scene with rigid bodies: the apron's verdict
+        out.update({f"bodies_{k}": bodies.get(k) for k in ("verdict", "count", "moved", "first_to_move",
+                                                          "t_first_motion_s", "observed_s")})
     return out
 
 

@@ -327,13 +327,12 @@ class RigidBodiesRuntime(EffectRuntime):
         self.n_bodies = nb = len(bodies)
         shapes = list(bodies) + [box_body(box) for box in record.obstacles]
         self.n_shapes = ns = len(shapes)
-        offsets, owners, faces, ranges = [], [], [], np.zeros((max(nb, 1), 2), np.int32)
+        offsets, faces, ranges = [], [], np.zeros((max(nb, 1), 2), np.int32)
         for b, body in enumerate(bodies):
             o, _ = record.particles_of(body)
             ranges[b] = (sum(len(x) for x in offsets), len(o))
             faces.append(record.faces_of(body))
             offsets.append(o)
-            owners.append(np.full(len(o), b, np.int32))
         offsets = np.concatenate(offsets) if offsets else np.zeros((0, 2))
         self.n_particles = npart = len(offsets)
         self.first_id = int(record.first_id)
@@ -396,7 +395,7 @@ class RigidBodiesRuntime(EffectRuntime):
                         "range": ranges, "free": np.array(0 if record.hold else 1, np.int32),
                         **{name: values.astype(real) for name, values in host.items()}}
         if npart:
-            self._tables.update(offset=offsets.astype(real), owner=np.concatenate(owners),
+            self._tables.update(offset=offsets.astype(real), owner=record.owners(),
                                 faces=np.concatenate([m for m, _ in faces]).astype(np.int32),
                                 ends=np.concatenate([h for _, h in faces]).astype(np.int32))
         self.g = tuple(float(a) for a in solver.g) if solver.gravity else (0.0, 0.0)

@@ -37,7 +37,7 @@ def test_snapshots_open_with_meshio_and_the_pvd_lists_their_times(tmp_path):
 
 def test_a_bad_vtk_interval_is_refused_before_anything_runs(tmp_path):
     done = run_cli(SCENES / "dam_break.py", "--vtk-every", "0", "--out", tmp_path / "out")
-    assert done.returncode == 2 and "--vtk-every 0.0: must be > 0 s" in done.stderr
+    assert done.returncode == 2 and "--vtk-every 0.0: must be a finite number > 0 s" in done.stderr
     assert not (tmp_path / "out").exists()
 
 

@@ -1,19 +1,38 @@
 """Command line: ``python -m tmps SCENE [--set name=value ...] [options]``; ``python -m tmps --list``.
 
-SCENE is the name of a packaged scene (``plunging``) or the path to a scene file."""
+SCENE is the name of a packaged scene (``plunging``) or the path to a scene file.
+
+Exit codes: 0 the run finished (or ``--check`` found nothing wrong); 2 bad input (a parameter, the
+scene file, the output folder, the checkpoint), before anything ran; 3 the run was stopped by a
+check (a blow-up: ``last_good.npz``); 4 an output could not be written (a full disk, a file size
+limit): the message names the file, and the files written before it stay valid; 130 stopped by
+SIGINT (Ctrl-C), 143 by SIGTERM (a batch scheduler, a Dask nanny): the step finished, the outputs
+complete, a checkpoint written with ``--checkpoint-every``.
+"""
 import argparse
+import os
+import signal
 import sys
 from pathlib import Path
 
-from tmps.errors import InputError
+from tmps.errors import InputError, OutputError
 
 EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
 EXIT_STOPPED = 3
+EXIT_OUTPUT_FAILED = 4
+EXIT_SIGNAL = {"SIGINT": 128 + signal.SIGINT, "SIGTERM": 128 + signal.SIGTERM}  # 130, 143
+EXIT_INTERRUPTED = EXIT_SIGNAL["SIGINT"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """A bad option is an InputError (one line, exit code 2), not argparse's usage and exit."""
+
+    def error(self, message):
+        raise InputError(f"{message} (python -m tmps --help)")
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m tmps", description="Run a tmps scene (2D E-MPS free-surface flow) "
+    ap = _Parser(prog="python -m tmps", description="Run a tmps scene (2D E-MPS free-surface flow) "
                                  "and write its video, probes and summary.json under renders/<scene>/.")
     ap.add_argument("scene", nargs="?", help="a packaged scene by name (e.g. plunging; see --list) or the path to a "
                     "scene file (e.g. scenes/dam_break.py or your own)")
@@ -31,7 +50,33 @@ def parser() -> argparse.ArgumentParser:
                     help="ParaView snapshots (DIR/particles.pvd, DIR/vtk/*.vtu) every S simulated seconds")
     ap.add_argument("--resume", type=Path, default=None, metavar="FILE",
                     help="continue from a checkpoint of the same scene and parameters (--t-end may grow)")
+    ap.add_argument("--monitor-every", type=float, default=None, metavar="S",
+                    help="record resident memory and ns per particle-step every S seconds of wall time "
+                    "(DIR/resources.csv)")
+    ap.add_argument("--check", action="store_true", help="check the scene, its parameters, the output folder and "
+                    "the checkpoint to resume from, then exit without running (0: the run would start)")
     return ap
+
+
+def check_out_dir(path: Path) -> None:
+    """The output folder must be a folder that exists or can be made, and be writable; checked
+    without creating anything."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {str(path)!r}: is a file, not a folder; name a folder (made if missing)")
+    ancestor = path
+    while not ancestor.exists():
+        if ancestor.parent == ancestor:
+            break
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(f"--out {str(path)!r}: cannot be made, {str(ancestor)!r} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise InputError(f"--out {str(path)!r}: cannot write in {str(ancestor)!r} (permission denied)")
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM before or after the simulation loop (which handles it politely itself)."""
 
 
 def _print_summary(summary: dict) -> None:
@@ -59,8 +104,56 @@ def list_scenes() -> None:
         print(f"{name:{width}s}  {catalogue.summary(path)}")
 
 
+def end_with_parent() -> None:
+    """With ``TMPS_END_WITH_PARENT=<pid>`` (a sweep's points, started by process pid): SIGTERM to
+    this process when that one dies (Linux's parent-death signal), so that a killed sweep or Dask
+    worker leaves no run behind; the run then stops as SIGTERM makes it."""
+    parent = os.environ.get("TMPS_END_WITH_PARENT", "")
+    if not parent.isdigit() or not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != int(parent):  # the parent died before the signal was armed
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    received = []
+
+    def terminate(signum, frame):
+        received.append(signal.Signals(signum).name)
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminate) if _main_thread() else None
+    end_with_parent()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        name = received[-1] if received else "SIGINT"
+        print(f"tmps: interrupted by {name} outside the simulation loop; nothing of this run is complete",
+              file=sys.stderr)
+        return EXIT_SIGNAL[name]
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _main(argv=None) -> int:
+    try:
+        args = parser().parse_args(argv)
+    except InputError as exc:
+        print(f"tmps: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.list:
         list_scenes()
         return 0
@@ -70,16 +163,25 @@ def main(argv=None) -> int:
     try:
         from tmps.scene import load_scene
 
+        for flag, value in (("--t-end", args.t_end), ("--checkpoint-every", args.checkpoint_every),
+                            ("--vtk-every", args.vtk_every), ("--monitor-every", args.monitor_every)):
+            if value is not None and not (value > 0 and value < float("inf")):
+                raise InputError(f"{flag} {value}: must be a finite number > 0 s")
         typed = {} if args.t_end is None else {"t_end": args.t_end}
         scene = load_scene(args.scene, args.assignments, **typed)
+        out_dir = args.out if args.out is not None else Path("renders") / scene.name
+        check_out_dir(out_dir)
+        if args.check and args.resume is not None:
+            from tmps.output import checkpoint
+
+            checkpoint.load(args.resume, scene, "f64" if args.fp64 else "f32")
     except InputError as exc:
         print(f"tmps: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-
-    for flag, value in (("--checkpoint-every", args.checkpoint_every), ("--vtk-every", args.vtk_every)):
-        if value is not None and not value > 0:
-            print(f"tmps: error: {flag} {value}: must be > 0 s", file=sys.stderr)
-            return EXIT_BAD_INPUT
+    if args.check:
+        print(f"tmps: {scene.name}: input checked, the run would start ({len(scene.particles)} particles, "
+              f"t_end {scene.params.t_end:g} s, outputs in {out_dir}/)")
+        return 0
 
     from tmps import runtime
     from tmps.runner import run_scene
@@ -88,17 +190,23 @@ def main(argv=None) -> int:
     if args.arch != "cpu" and runtime.serialize_light_loops():
         print(f"tmps: note: --arch {args.arch} is not available here; Taichi runs on {runtime.arch_name()}",
               file=sys.stderr)
-    out_dir = args.out if args.out is not None else Path("renders") / scene.name
     try:
         summary = run_scene(scene, out_dir, video=not args.no_video, progress=True,
-                            checkpoint_every=args.checkpoint_every, resume=args.resume, vtk_every=args.vtk_every)
+                            checkpoint_every=args.checkpoint_every, resume=args.resume, vtk_every=args.vtk_every,
+                            monitor_every=args.monitor_every)
     except InputError as exc:  # a checkpoint that does not fit
         print(f"tmps: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OutputError as exc:  # summary.json itself could not be written
+        print(f"tmps: error: {exc}", file=sys.stderr)
+        return EXIT_OUTPUT_FAILED
     print(f"tmps: {scene.name}: {summary['status']}; outputs in {out_dir}/")
     _print_summary(summary)
+    if summary["status"].startswith("failed"):
+        print(f"tmps: error: {summary['status'][len('failed: '):]}", file=sys.stderr)
+        return EXIT_OUTPUT_FAILED
     if summary["status"] == "interrupted":
-        return EXIT_INTERRUPTED
+        return EXIT_SIGNAL.get(summary.get("signal") or "SIGINT", EXIT_INTERRUPTED)
     if summary["status"].startswith("stopped"):
         return EXIT_STOPPED
     return 0

@@ -5,6 +5,38 @@ class InputError(ValueError):
     """Bad user input: a parameter out of range, an unknown name, a missing or malformed scene file."""
 
 
+class OutputError(OSError):
+    """An output that could not be written (a full disk, a file size limit, a folder made read-only),
+    naming the file and the cause. The file it would have replaced is left as it was."""
+
+    def __init__(self, path, cause: str):
+        super().__init__(f"cannot write {path}: {cause}")
+        self.path, self.cause = str(path), cause
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+def cause_of(exc: OSError, path=None) -> str:
+    """What an OSError from writing ``path`` means, in words: its message, and for a file size
+    limit or a full disk, which of them."""
+    import errno
+    import os
+    import resource
+    import shutil
+
+    text = exc.strerror or str(exc) or type(exc).__name__
+    if exc.errno == errno.EFBIG:
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        return text + (f" (the file size limit of {limit} bytes is reached)" if limit != resource.RLIM_INFINITY else "")
+    if exc.errno == errno.ENOSPC and path is not None:
+        try:
+            return text + f" ({shutil.disk_usage(os.path.dirname(os.path.abspath(path))).free} bytes free)"
+        except OSError:
+            return text
+    return text
+
+
 def require(ok: bool, name: str, value, allowed: str) -> None:
     """Raise InputError naming the parameter, its value and the allowed range unless ``ok``."""
     if not ok:

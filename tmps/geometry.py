@@ -92,6 +92,9 @@ def chebyshev_depth(solid: np.ndarray, layers: int = None, open_edges: bool = Fa
     return depth
 
 
+MAX_LATTICE_NODES = 20_000_000  # a scene's lattice (its particles and the empty nodes among them), ~1 GB to build
+
+
 def lattice_particles(l0: float, re_over_l0: float, bounds: Box, fluid: list, solids: list,
                       fluid_velocity=(0.0, 0.0), hollows=()) -> ParticleSet:
     """Fill ``fluid`` boxes with FLUID particles and line ``solids`` with WALL and DUMMY particles.
@@ -103,6 +106,10 @@ def lattice_particles(l0: float, re_over_l0: float, bounds: Box, fluid: list, so
     layers = 1 + dummy_layers_for(re_over_l0)
     i0, i1 = math.floor(bounds.x0 / l0), math.ceil(bounds.x1 / l0)
     j0, j1 = math.floor(bounds.y0 / l0), math.ceil(bounds.y1 / l0)
+    nodes = (i1 - i0) * (j1 - j0)
+    require(nodes <= MAX_LATTICE_NODES, "l0", l0,
+            f"the scene's {bounds.width:g} x {bounds.height:g} m at this spacing is a lattice of {nodes:.3g} nodes; at most "
+            f"{MAX_LATTICE_NODES:.0e} (l0 >= {math.sqrt(bounds.width * bounds.height / MAX_LATTICE_NODES):.2g} m)")
     gx, gy = np.meshgrid((np.arange(i0, i1) + 0.5) * l0, (np.arange(j0, j1) + 0.5) * l0, indexing="ij")
     nodes = np.stack([gx, gy], axis=-1)
     solid = np.zeros(gx.shape, bool)

@@ -9,11 +9,13 @@ from tmps import runtime
 from tmps.diagnostics import DIAGNOSTIC_STEPS, Diagnostics
 from tmps.effects.bodies import RigidBodies
 from tmps.output import checkpoint
+from tmps.output.files import remove_partials
+from tmps.output.resources import CHECK_STEPS, ResourceLog
 from tmps.output.summary import RunRecord
 from tmps.output.video import VideoOutput
 from tmps.output.vtk import VtkWriter
 from tmps.render import Renderer
-from tmps.simulation import Simulation, StepInterval, TimeInterval
+from tmps.simulation import Simulation, StepInterval, TimeInterval, stop_requests
 from tmps.solver import Solver
 
 
@@ -64,13 +66,14 @@ class Finish:
 
 
 class Assembly:
-    """A scene's solver and simulation loop with the callbacks of a run, in the order their finish
-    hooks run: the diagnostics, the time-step guard's verdict (with a TimeStepGuard effect), the
-    probes, the checkpoints, with ``vtk_every`` the ParaView snapshots, with ``video`` the frames,
-    with ``progress`` the progress line. ``run_scene`` and the tools that time the step build it."""
+    """A scene's solver and simulation loop with the callbacks of a run, in the order they run at a
+    step and their finish hooks run: the diagnostics, the time-step guard's verdict (with a
+    TimeStepGuard effect), the probes, with ``vtk_every`` the ParaView snapshots, with ``video`` the
+    frames, the checkpoints (last, so that a checkpoint holds a step whose callbacks all ran), with
+    ``progress`` the progress line. ``run_scene`` and the tools that time the step build it."""
 
     def __init__(self, scene, out_dir: Path, video: bool = True, restored=None, vtk_every: float = None,
-                 checkpoint_every: float = None, progress=None):
+                 checkpoint_every: float = None, progress=None, monitor_every: float = None):
         p = scene.params
         bodies = scene.effect(RigidBodies)
         renderer = (Renderer(scene.view, p.frame_width, p.l0, p.speed_max,
@@ -87,29 +90,38 @@ class Assembly:
         for k, probe in enumerate(scene.probes):
             sim.add(f"probe {k}", TimeInterval(probe.interval), probe, section="probes")
 
+        vtk = VtkWriter(out_dir, vtk_every, bodies=bodies) if vtk_every else None
+        if vtk is not None and restored and restored.get("vtk"):
+            vtk.restore(restored["vtk"])  # the series goes on, numbered after the snapshots before
+
         def state_of_callbacks():
             return {"probes": scene.probes, "diagnostics": self.diagnostics, "schedules": sim.schedules(),
-                    "solids": sim.solids}
+                    "solids": sim.solids, "vtk": vtk.state() if vtk is not None else None}
 
+        if vtk is not None:
+            sim.add("vtk", TimeInterval(vtk_every), vtk)
+        if renderer is not None:
+            sim.add("frames", TimeInterval(1.0 / p.fps), VideoOutput(renderer, out_dir, scene.name, p.fps))
+        # last of those that write or measure: a checkpoint holds a step whose callbacks have all run
         self.checkpoints = checkpoint.Checkpoints(out_dir, scene, runtime.precision(), checkpoint_every,
                                                   state_of_callbacks, self.diagnostics)
         sim.add("checkpoint", TimeInterval(checkpoint_every) if checkpoint_every else None, self.checkpoints)
-        if vtk_every:
-            sim.add("vtk", TimeInterval(vtk_every), VtkWriter(out_dir, vtk_every, bodies=bodies))
-        if renderer is not None:
-            sim.add("frames", TimeInterval(1.0 / p.fps), VideoOutput(renderer, out_dir, scene.name, p.fps))
+        if monitor_every:
+            sim.add("resources", StepInterval(CHECK_STEPS), ResourceLog(out_dir, monitor_every))
         if progress is not None:
             sim.add("progress", StepInterval(10), progress)
 
 
 def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, checkpoint_every: float = None,
-              resume: Path = None, progress_stream=sys.stderr, on_finish=None, vtk_every: float = None) -> dict:
+              resume: Path = None, progress_stream=sys.stderr, on_finish=None, vtk_every: float = None,
+              monitor_every: float = None) -> dict:
     """Run ``scene`` to its t_end, writing video, probe files and summary.json into ``out_dir``.
 
     ``on_finish(solver)``, if given, sees the solver after the last step (the API copies the
     particles there). ``checkpoint_every`` (simulated seconds) writes ``checkpoint.npz`` on that schedule and at the
     end; ``resume`` continues from a checkpoint of the same scene and parameters. A run that blows
-    up writes the last state that passed the checks as ``last_good.npz``.
+    up writes the last state that passed the checks as ``last_good.npz``. ``monitor_every`` (wall
+    seconds) records memory and speed as the run goes (``resources.csv``).
     """
     out_dir = Path(out_dir)
     restored = None
@@ -117,9 +129,10 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
         restored = checkpoint.load(resume, scene, runtime.precision())  # before anything is written
         scene = replace(scene, probes=restored[1]["probes"])
     out_dir.mkdir(parents=True, exist_ok=True)
+    remove_partials(out_dir)  # what a killed run left half-written
     bar = Progress(progress_stream, terminal=progress_stream.isatty(), probes=scene.probes) if progress else None
     run = Assembly(scene, out_dir, video, restored[1] if restored else None, vtk_every=vtk_every,
-                   checkpoint_every=checkpoint_every, progress=bar)
+                   checkpoint_every=checkpoint_every, progress=bar, monitor_every=monitor_every)
     if on_finish is not None:
         run.sim.add("on finish", None, Finish(on_finish))
     if restored:
@@ -129,5 +142,7 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
     try:
         run.sim.run()
     finally:
-        finished = run.sim.finish()
-    return run.record.write(run.sim, finished, resume)
+        with stop_requests([]):  # the outputs are being completed: a signal now changes nothing
+            finished = run.sim.finish()
+    with stop_requests([]):
+        return run.record.write(run.sim, finished, resume)  # an OutputError if summary.json cannot be written

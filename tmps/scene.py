@@ -17,6 +17,8 @@ from pathlib import Path
 import sys
 import typing
 
+import numpy as np
+
 from tmps import catalogue
 from tmps.effects import Effect, registered
 from tmps.errors import InputError, require
@@ -148,6 +150,30 @@ class Scene:
         require(len(self.particles) > 0, "particles", 0, "a scene needs at least one particle")
         require(self.capacity is None or self.capacity >= len(self.particles), "capacity", self.capacity,
                 f"must hold the {len(self.particles)} initial particles")
+        self._check_particles()
+
+    def _check_particles(self) -> None:
+        """Particles that can run: finite, inside the domain, something that moves (water, an
+        inflow to bring it, or bodies), and no water inside a solid."""
+        from tmps.kinds import Kind
+
+        x, v, kinds = self.particles.positions, self.particles.velocities, self.particles.kinds
+        bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
+        require(not bad.any(), "particles", f"{int(bad.sum())} of {len(kinds)}", "positions and velocities must be finite")
+        d, slack = self.domain, 1e-9 + 1e-6 * self.physics.l0
+        outside = ((x[:, 0] < d.x0 - slack) | (x[:, 0] > d.x1 + slack) | (x[:, 1] < d.y0 - slack)
+                   | (x[:, 1] > d.y1 + slack))
+        require(not outside.any(), "particles", f"{int(outside.sum())} of {len(kinds)}",
+                f"must lie inside the domain x in [{d.x0:g}, {d.x1:g}] m, y in [{d.y0:g}, {d.y1:g}] m")
+        water = (kinds == Kind.FLUID) | (kinds == Kind.INFLOW)
+        require(water.any() or {"inflow", "bodies"} & set(self.effect_names), "particles", "no water",
+                "a scene needs fluid particles, an inflow that brings them, or bodies that move")
+        inner = 0.25 * self.physics.l0  # a fluid particle this far inside a solid box is in the solid
+        for box in self.solids:
+            inside = water & box.grown(-inner).contains(x) if (box.width > 2 * inner and box.height > 2 * inner) else None
+            if inside is not None and inside.any():
+                raise InputError(f"particles: {int(inside.sum())} fluid particles lie inside the solid {box}; "
+                                 "a solid (wall, step, weir) must hold no water")
 
     def effect(self, kind: type):
         """The scene's effect record of this class, or None."""
@@ -270,9 +296,16 @@ def load_scene(path, assignments=(), **typed_overrides) -> Scene:
     kwargs.update(typed_overrides)
     try:
         params = module.Params(**kwargs)
-    except TypeError as exc:
-        raise InputError(str(exc)) from exc
-    scene = module.build(params)
+    except InputError:
+        raise
+    except Exception as exc:  # a TypeError of a wrong keyword, or a scene's own check that broke
+        raise InputError(f"scene file {str(path)!r}: its parameters were refused: {type(exc).__name__}: {exc}") from exc
+    try:
+        scene = module.build(params)
+    except InputError:
+        raise
+    except Exception as exc:  # the scene's build itself is broken
+        raise InputError(f"scene file {str(path)!r}: build() failed: {type(exc).__name__}: {exc}") from exc
     if not isinstance(scene, Scene):
         raise InputError(f"scene file {str(path)!r}: build() must return a tmps.scene.Scene")
     return scene

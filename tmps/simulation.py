@@ -15,11 +15,44 @@ and ``finish(sim) -> dict``, called by ``Simulation.finish`` after the last step
 status set; the dicts are the figures of the summary (a ``section`` keeps a callback's figures
 under its own key, as the probes' under "probes"), and a callback's ``files`` names what it wrote.
 All callbacks due at one step share one host copy of the particles: ``sim.snapshot()``.
+
+A stop asked by a signal (Ctrl-C's SIGINT, or SIGTERM from a batch scheduler or a Dask nanny) ends
+the run after the current step and its callbacks; ``sim.signal`` names it. An output that cannot
+be written (``OutputError``: a full disk) ends the run as ``failed: <the message>``; the finish
+hooks still run, each on its own, so that one failing output does not lose the others.
 """
+from contextlib import contextmanager
 import math
 import signal
 import threading
 import time
+
+from tmps import faults
+from tmps.errors import OutputError
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def stop_requests(requests: list):
+    """While the block runs, SIGINT and SIGTERM append their name to ``requests`` instead of ending
+    the process; a second signal raises KeyboardInterrupt at once. Only in the main thread (a
+    signal handler can be set nowhere else); the previous handlers are restored after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request(signum, frame):
+        if requests:
+            raise KeyboardInterrupt
+        requests.append(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, request) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 class StopSimulation(Exception):
@@ -95,6 +128,9 @@ class Simulation:
         self.wall_time = 0.0
         self.status = "not started"
         self.stop_details = {}
+        self.signal = None  # the signal that asked the run to stop (SIGINT, SIGTERM), if one did
+        self.clean_stop = True  # False when the run ended mid-step (a second signal) or mid-callbacks
+        self.errors = []  # the outputs that could not be written (OutputError messages)
         self.solids = list(solids)  # Boxes no fluid may enter; a moving structure updates its own
         self.initialized = False
         self._snapshot_step, self._snapshot = -1, None
@@ -141,10 +177,20 @@ class Simulation:
         {section: {...}} with the top level under None, and "files", what the callbacks wrote."""
         out = {None: {}, "files": []}
         for cb in self.callbacks:
-            figures = cb.finish(self)
+            try:
+                figures = cb.finish(self)
+            except OutputError as exc:
+                self.fail(exc)
+                continue
             out.setdefault(cb.section, {}).update(figures)
             out["files"] += list(getattr(cb.func, "files", ()))
         return out
+
+    def fail(self, exc: OutputError) -> None:
+        """An output could not be written: the run's status is failed, with the first such message."""
+        self.errors.append(str(exc))
+        if not self.status.startswith("failed"):
+            self.status = f"failed: {exc}"
 
     @property
     def total_steps(self) -> int:
@@ -155,39 +201,36 @@ class Simulation:
         return self.solver.time >= self.t_end - 0.5 * self.solver.dt
 
     def run(self) -> str:
-        """Run to t_end. Returns the status: 'finished', 'finished: <reason>', 'stopped: <reason>' or
-        'interrupted'.
+        """Run to t_end. Returns the status: 'finished', 'finished: <reason>', 'stopped: <reason>',
+        'interrupted' (a signal, named by ``self.signal``) or 'failed: <an output not written>'.
 
-        Ctrl-C (SIGINT) ends the run after the current step and its callbacks, so that no output is
-        left half-written; a second Ctrl-C interrupts at once.
+        SIGINT (Ctrl-C) or SIGTERM ends the run after the current step and its callbacks, so that no
+        output is left half-written; a second signal interrupts at once.
         """
         start = time.perf_counter()
-        interrupted = []
+        requests = []
         resumed = self.solver.steps > 0  # callbacks at the resumed step already ran before the checkpoint
-
-        def request_stop(signum, frame):
-            if interrupted:
-                raise KeyboardInterrupt
-            interrupted.append(signum)
-
-        main_thread = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, request_stop) if main_thread else None
         try:
-            self.initialize()
-            if not resumed:
-                self._run_callbacks()
-            while not self.done() and not interrupted:
-                for _ in range(self.steps_to_next_check()):
-                    self.solver.step()
-                self._run_callbacks()
-            self.status = "interrupted" if interrupted else "finished"
+            with stop_requests(requests):
+                self.initialize()
+                if not resumed:
+                    self._run_callbacks()
+                while not self.done() and not requests:
+                    for _ in range(self.steps_to_next_check()):
+                        self.solver.step()
+                    faults.reach_step(self.solver.steps)
+                    self._run_callbacks()
+            self.status = "interrupted" if requests else "finished"
         except StopSimulation as stop:
             self.status = f"{'finished' if stop.finished else 'stopped'}: {stop.reason}"
             self.stop_details = stop.details
         except KeyboardInterrupt:
-            self.status = "interrupted"
+            self.status, self.clean_stop = "interrupted", False
+            requests.append(requests[0] if requests else "SIGINT")
+        except OutputError as exc:
+            self.clean_stop = False
+            self.fail(exc)
         finally:
-            if main_thread:
-                signal.signal(signal.SIGINT, previous)
+            self.signal = requests[0] if requests else None
             self.wall_time += time.perf_counter() - start
         return self.status

@@ -97,9 +97,10 @@ def load(path: Path, scene, precision: str):
 
 class Checkpoints:
     """A callback of the simulation loop: ``checkpoint.npz`` every ``every`` simulated seconds (None:
-    never) and at the end of a run that was not interrupted; after a blow-up, the state of the last
-    check that passed as ``last_good.npz``. ``callbacks()`` gives the state of the run's callbacks
-    to keep beside the solver's."""
+    never) and at the end of a run, also one that a signal stopped after its step and callbacks
+    (not one cut mid-step or by an output that failed: its last checkpoint stays); after a
+    blow-up, the state of the last check that passed as ``last_good.npz``. ``callbacks()`` gives
+    the state of the run's callbacks to keep beside the solver's."""
 
     def __init__(self, out_dir: Path, scene, precision: str, every: float, callbacks, diagnostics):
         self.out_dir, self.scene, self.precision, self.every = Path(out_dir), scene, precision, every
@@ -119,6 +120,6 @@ class Checkpoints:
     def finish(self, sim) -> dict:
         if sim.status.startswith("stopped: blow-up") and self.diagnostics.last_good is not None:
             self.save(sim, "last_good.npz", self.diagnostics.last_good)
-        elif self.every and sim.status != "interrupted":
+        elif self.every and sim.clean_stop:
             self.save(sim)
         return {}

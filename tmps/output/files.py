@@ -1,6 +1,8 @@
 """Files written whole: each appears under its name only once it is complete (a temporary name
 beside it, renamed at the end), so an interrupted run never leaves a half-written output in place
-of a finished one. JSON, CSV (rows or records), NPZ, text, matplotlib figures and images."""
+of a finished one. JSON, CSV (rows or records), NPZ, text, matplotlib figures and images. A write
+that fails (a full disk, a file size limit) is an ``OutputError`` naming the file and the cause,
+and leaves the file it would have replaced as it was."""
 import csv
 from contextlib import contextmanager
 import json
@@ -8,18 +10,46 @@ from pathlib import Path
 
 import numpy as np
 
+from tmps import faults
+from tmps.errors import OutputError, cause_of
+
 
 @contextmanager
 def atomic_path(path):
     """Yield a temporary path beside ``path`` (same suffix, so writers pick the same format); it is
-    renamed to ``path`` when the block succeeds and removed when it fails."""
+    renamed to ``path`` when the block succeeds and removed when it fails. An OSError in the block
+    or the rename is an OutputError naming ``path``."""
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    tmp = partial_path(path)
     try:
         yield tmp
+        faults.reach(f"write:{path.name}", tmp)
         tmp.replace(path)
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(path, cause_of(exc, path)) from exc
     finally:
         tmp.unlink(missing_ok=True)
+
+
+PARTIAL = ".partial"  # the temporary files: .NAME.partial.SUFFIX, beside the file they become
+
+
+def partial_path(path: Path) -> Path:
+    path = Path(path)
+    return path.with_name(f".{path.stem}{PARTIAL}{path.suffix}")
+
+
+def remove_partials(folder: Path) -> int:
+    """Remove the temporary files a killed run left in ``folder`` and its ``vtk/``; returns how many."""
+    removed = 0
+    for sub in (Path(folder), Path(folder) / "vtk"):
+        if sub.is_dir():
+            for stale in sub.glob(f".*{PARTIAL}.*"):
+                stale.unlink(missing_ok=True)
+                removed += 1
+    return removed
 
 
 def write_text(path: Path, text: str) -> None:

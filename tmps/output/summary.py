@@ -32,6 +32,8 @@ class RunRecord:
             **self.scene.describe(),
             "status": sim.status,
             "interrupted": sim.status == "interrupted",
+            "signal": sim.signal,
+            "output_errors": sim.errors,
             "resumed_from": str(resume) if resume else None,
             "stop_details": sim.stop_details,
             "arch": runtime.arch_name(),

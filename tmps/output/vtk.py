@@ -9,7 +9,8 @@ a structure was rebuilt, such as a moved weir crest). A scene's rigid bodies, wh
 each snapshot to ``OUT/vtk/bodies_NNNNN.vtu``, with the id of the body each particle belongs to
 (``body``) beside the particle's own. ``OUT/particles.pvd`` lists the snapshots
 with their times and the walls; ParaView opens it as one time series. Each file is written to a
-temporary name and renamed, the .pvd after each snapshot.
+temporary name and renamed, the .pvd after each snapshot. A checkpoint keeps the series, so that a
+resumed run numbers its snapshots after those before.
 """
 from pathlib import Path
 
@@ -29,6 +30,13 @@ class VtkWriter:
         self.every = every
         self.entries = []  # (time, file name)
         self.walls_key = None
+
+    def state(self) -> dict:
+        """What a checkpoint keeps, so that a resumed run continues the series."""
+        return {"entries": list(self.entries), "walls_key": self.walls_key}
+
+    def restore(self, state: dict) -> None:
+        self.entries, self.walls_key = list(state["entries"]), state["walls_key"]
 
     @property
     def files(self) -> list:

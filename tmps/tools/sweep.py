@@ -10,8 +10,11 @@ Points are the product of the grids; each runs with the ``--set`` values and its
 side corrupt each other's wall times). With ``--scheduler`` (e.g. ``tcp://10.0.0.5:8786``) the
 points go to a Dask distributed cluster (``pip install -e '.[cluster]'``); each worker runs its point
 in a temporary folder and returns the summary. DIR/points/<point>/summary.json holds each finished
-point; a rerun skips those. A point that fails is a row with its status and error; the rest still
-run. Writes DIR/sweep.csv and DIR/sweep.md (one row per point: its parameters, status, where it
+point; a rerun skips those and redoes the rest (a point interrupted by a signal, one whose outputs
+failed, one that never finished). A point that fails is a row with its status and error; the rest
+still run. A point's process ends with the process that started it (a Dask worker killed, a sweep
+stopped: ``TMPS_END_WITH_PARENT``, tmps.cli), and Dask retries a point whose worker died on
+another worker. Writes DIR/sweep.csv and DIR/sweep.md (one row per point: its parameters, status, where it
 ran (``local`` or the worker's address), the summary's figures) and, with ``--plot FIGURE``,
 DIR/sweep.png: that figure (a key of summary.json or of its probes) against the first grid's
 parameter, a line per combination of the others.
@@ -70,6 +73,19 @@ def command(scene, point: dict, sets, out_dir, fp64: bool, arch: str, checkpoint
     return cmd
 
 
+def finished(folder: Path) -> bool:
+    """Whether a point's folder holds a run that ended (finished, or stopped by a check), not one
+    interrupted, failed or cut off."""
+    path = Path(folder) / "summary.json"
+    if not path.exists():
+        return False
+    try:
+        status = json.loads(path.read_text()).get("status", "")
+    except (OSError, ValueError):
+        return False
+    return status.startswith("finished") or status.startswith("stopped")
+
+
 def run_point(cmd: list, out_dir: str = None) -> dict:
     """Run one point (on this machine or a Dask worker); returns its summary, status and error.
     Without ``out_dir`` the point runs in a temporary folder (on a worker)."""
@@ -84,7 +100,7 @@ def run_point(cmd: list, out_dir: str = None) -> dict:
         (Path(out_dir) / "command.txt").write_text(" ".join(cmd) + "\n")
     t0 = time.perf_counter()
     try:
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", TMPS_END_WITH_PARENT=str(os.getpid()))
         if out_dir is not None:  # the run's own log, for a long point to be followed
             with open(Path(out_dir) / "run.log", "w") as log_file:
                 done = subprocess.run(cmd, stdout=log_file, stderr=subprocess.STDOUT, text=True, env=env)
@@ -135,7 +151,7 @@ def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = 
         if rerun:
             for name in ("summary.json", "point.json", "checkpoint.npz"):
                 (folder / name).unlink(missing_ok=True)
-        if (folder / "summary.json").exists():
+        if finished(folder):
             done = json.loads((folder / "point.json").read_text()) if (folder / "point.json").exists() else {}
             results[key] = {"summary": json.loads((folder / "summary.json").read_text()), "error": None,
                             "where": done.get("where", "local")}

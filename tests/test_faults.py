@@ -284,6 +284,25 @@ def test_sigterm_is_a_clean_stop_that_resumes_bit_for_bit(tmp_path):
     assert_same_state(final_state(whole), final_state(cut))
 
 
+@pytest.mark.parametrize("after_s", [0.8, 1.6, 2.4])
+def test_sigterm_while_the_run_starts_is_exit_143_without_a_traceback(tmp_path, after_s):
+    """Early: in the imports, the input checks, Taichi's start or the first kernels' compile."""
+    run = start("dam_break", *SMALL, "--t-end", "1.0", "--out", tmp_path)
+    time.sleep(after_s)
+    run.send_signal(signal.SIGTERM)
+    out, err = run.communicate(timeout=120)
+    assert "Traceback" not in err, err
+    if run.returncode == -signal.SIGTERM:  # so early that Python had not started tmps: the default action
+        return
+    assert run.returncode == 143, err
+    if (tmp_path / "summary.json").exists():  # the run had begun: it stopped as soon as it could
+        summary = json.loads((tmp_path / "summary.json").read_text())
+        assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
+        assert summary["simulated_time_s"] < 1.0
+    else:
+        assert err.strip().splitlines()[-1] == "tmps: dam_break: stopped by SIGTERM before the run began", err
+
+
 def test_a_full_disk_is_one_clear_error_and_the_run_resumes_with_space(tmp_path):
     whole, full = tmp_path / "whole", tmp_path / "full"
     args = ("dam_break", "--set", "l0=0.02", "--fp64", "--t-end", "0.5", "--checkpoint-every", "0.05")  # 960 px frames
@@ -311,6 +330,18 @@ def test_a_full_disk_is_one_clear_error_and_the_run_resumes_with_space(tmp_path)
     proc = run_cli(*args, "--out", full, "--resume", full / "checkpoint.npz")  # with space again
     assert proc.returncode == 0, proc.stderr
     assert_same_state(final_state(whole), final_state(full))
+
+
+def test_a_video_that_cannot_be_finished_is_an_error_not_a_finished_run(tmp_path):
+    """The case as first met: a 100 KiB limit that the MP4 meets only as the encoder finishes it."""
+    run = start("dam_break", "--set", "l0=0.01", "--t-end", "0.3", "--out", tmp_path, limit_bytes=100 * 1024)
+    out, err = run.communicate(timeout=300)
+    assert run.returncode == 4, err
+    assert err.strip().splitlines() == [f"tmps: error: cannot write {tmp_path / 'dam_break.mp4'}: File too large "
+                                        "(the file size limit of 102400 bytes is reached)"]
+    assert not (tmp_path / "dam_break.mp4").exists() and not list(tmp_path.glob(".*partial*"))
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"].startswith("failed: cannot write") and summary["video_frames"] == 0
 
 
 def test_a_checkpoint_that_does_not_fit_leaves_the_last_one_whole(tmp_path):
@@ -348,7 +379,7 @@ def test_a_monitored_run_records_its_memory_and_speed_as_it_goes(tmp_path):
     assert all(float(r["ns_per_particle_step"]) > 0 for r in rows[1:])
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["resources"]["records"] == len(rows) and "resources.csv" in summary["outputs"]
-    assert summary["resources"]["resident_MiB_last"] == pytest.approx(float(rows[-1]["resident_MiB"]), rel=1e-5)  # 6 digits
+    assert summary["resources"]["resident_MiB_first"] == pytest.approx(float(rows[1]["resident_MiB"]), rel=1e-5)  # 6 digits
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -386,6 +417,7 @@ def test_kill_9_at_any_moment_loses_at_most_the_work_since_the_last_checkpoint(t
         folder = tmp_path / f"kill_{k}"
         shutil.copytree(whole, folder)  # a finished earlier run in the same folder
         (folder / "checkpoint.npz").unlink()
+        shutil.rmtree(folder / "vtk")  # the snapshots must come from the killed run and its resumption
         run = start(*KILL_RUN, "--out", folder, env={"TMPS_KILL_AT": moment})
         run.communicate(timeout=300)
         assert run.returncode == -signal.SIGKILL, f"{moment}: the run was not killed ({run.returncode})"
@@ -438,13 +470,14 @@ def test_a_sweep_killed_mid_point_leaves_no_run_behind_and_a_rerun_redoes_only_t
     sweep = subprocess.Popen([sys.executable, *map(str, args)], cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True)
     second = tmp_path / "points" / "t_end-3"
-    wait_for(lambda: (second / "command.txt").exists(), what="the second point to start")
-    time.sleep(4.0)  # into its run (3 s simulated: about 15 s here)
-    sweep.kill()  # SIGKILL: the sweep cannot pass anything on; its point's process gets SIGTERM from the kernel
+    wait_for(lambda: (second / "run.log").exists() and "Starting on arch" in (second / "run.log").read_text(),
+             what="the second point to start Taichi")
+    time.sleep(3.0)  # into its run (3 s simulated: about 15 s here)
+    sweep.kill()  # SIGKILL: the sweep cannot pass anything on; its point's process gets SIGHUP from the kernel
     sweep.communicate(timeout=60)
     wait_for(lambda: (second / "summary.json").exists(), timeout=60, what="the orphaned point to stop")
     summary = json.loads((second / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
+    assert summary["status"] == "interrupted" and summary["signal"] == "SIGHUP"  # once per thread of the sweep
     assert 0 < summary["simulated_time_s"] < 3.0
     first = json.loads((tmp_path / "points" / "t_end-0.2" / "summary.json").read_text())
     again = subprocess.run([sys.executable, *map(str, args)], cwd=ROOT, capture_output=True, text=True, timeout=300)

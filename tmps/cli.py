@@ -6,7 +6,8 @@ Exit codes: 0 the run finished (or ``--check`` found nothing wrong); 2 bad input
 scene file, the output folder, the checkpoint), before anything ran; 3 the run was stopped by a
 check (a blow-up: ``last_good.npz``); 4 an output could not be written (a full disk, a file size
 limit): the message names the file, and the files written before it stay valid; 130 stopped by
-SIGINT (Ctrl-C), 143 by SIGTERM (a batch scheduler, a Dask nanny): the step finished, the outputs
+SIGINT (Ctrl-C), 143 by SIGTERM (a batch scheduler, a Dask nanny), 129 by SIGHUP (the terminal
+closed, or the sweep or worker that started the run died): the step finished, the outputs
 complete, a checkpoint written with ``--checkpoint-every``.
 """
 import argparse
@@ -16,11 +17,12 @@ import sys
 from pathlib import Path
 
 from tmps.errors import InputError, OutputError
+from tmps.simulation import stop_requests
 
 EXIT_BAD_INPUT = 2
 EXIT_STOPPED = 3
 EXIT_OUTPUT_FAILED = 4
-EXIT_SIGNAL = {"SIGINT": 128 + signal.SIGINT, "SIGTERM": 128 + signal.SIGTERM}  # 130, 143
+EXIT_SIGNAL = {name: 128 + int(getattr(signal, name)) for name in ("SIGHUP", "SIGINT", "SIGTERM")}  # 129, 130, 143
 EXIT_INTERRUPTED = EXIT_SIGNAL["SIGINT"]
 
 
@@ -75,8 +77,7 @@ def check_out_dir(path: Path) -> None:
         raise InputError(f"--out {str(path)!r}: cannot write in {str(ancestor)!r} (permission denied)")
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM before or after the simulation loop (which handles it politely itself)."""
+
 
 
 def _print_summary(summary: dict) -> None:
@@ -105,50 +106,39 @@ def list_scenes() -> None:
 
 
 def end_with_parent() -> None:
-    """With ``TMPS_END_WITH_PARENT=<pid>`` (a sweep's points, started by process pid): SIGTERM to
-    this process when that one dies (Linux's parent-death signal), so that a killed sweep or Dask
-    worker leaves no run behind; the run then stops as SIGTERM makes it."""
-    parent = os.environ.get("TMPS_END_WITH_PARENT", "")
+    """With ``TMPS_END_WITH_PARENT=<pid>`` (a sweep's points, started by process pid): SIGHUP to
+    this process when that one dies (Linux's parent-death signal, which may come once for each of
+    the parent's threads), so that a killed sweep or Dask worker leaves no run behind; the run then
+    stops as SIGTERM makes it."""
+    parent = os.environ.pop("TMPS_END_WITH_PARENT", "")  # not for this run's own children
     if not parent.isdigit() or not sys.platform.startswith("linux"):
         return
     try:
         import ctypes
 
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = libc.prctl(ctypes.c_int(1), ctypes.c_ulong(int(signal.SIGHUP)), ctypes.c_ulong(0),
+                           ctypes.c_ulong(0), ctypes.c_ulong(0)) == 0  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         return
-    if os.getppid() != int(parent):  # the parent died before the signal was armed
-        os.kill(os.getpid(), signal.SIGTERM)
+    if armed and os.getppid() != int(parent):  # the parent died before the signal was armed
+        os.kill(os.getpid(), signal.SIGHUP)
 
 
 def main(argv=None) -> int:
-    received = []
-
-    def terminate(signum, frame):
-        received.append(signal.Signals(signum).name)
-        raise _Terminated
-
-    previous = signal.signal(signal.SIGTERM, terminate) if _main_thread() else None
-    end_with_parent()
+    requests = []  # SIGINT / SIGTERM from the start: the run then stops as soon as it can, its outputs whole
     try:
-        return _main(argv)
-    except KeyboardInterrupt:
-        name = received[-1] if received else "SIGINT"
-        print(f"tmps: interrupted by {name} outside the simulation loop; nothing of this run is complete",
+        with stop_requests(requests):
+            end_with_parent()
+            return _main(argv, requests)
+    except KeyboardInterrupt as exc:  # a second signal: at once
+        name = getattr(exc, "signal", "SIGINT")
+        print(f"tmps: interrupted twice ({', '.join(requests + [name])}); the files written before are whole",
               file=sys.stderr)
         return EXIT_SIGNAL[name]
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
 
 
-def _main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
-
-
-def _main(argv=None) -> int:
+def _main(argv, requests: list) -> int:
     try:
         args = parser().parse_args(argv)
     except InputError as exc:
@@ -183,6 +173,9 @@ def _main(argv=None) -> int:
               f"t_end {scene.params.t_end:g} s, outputs in {out_dir}/)")
         return 0
 
+    if requests:  # stopped while the input was checked: nothing has started
+        print(f"tmps: {scene.name}: stopped by {requests[0]} before the run began", file=sys.stderr)
+        return EXIT_SIGNAL[requests[0]]
     from tmps import runtime
     from tmps.runner import run_scene
 
@@ -193,7 +186,7 @@ def _main(argv=None) -> int:
     try:
         summary = run_scene(scene, out_dir, video=not args.no_video, progress=True,
                             checkpoint_every=args.checkpoint_every, resume=args.resume, vtk_every=args.vtk_every,
-                            monitor_every=args.monitor_every)
+                            monitor_every=args.monitor_every, requests=requests)
     except InputError as exc:  # a checkpoint that does not fit
         print(f"tmps: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,5 +1,6 @@
 """Run a scene: the solver and the simulation loop with the run's callbacks (diagnostics, the
 time-step guard's verdict, the probes, the outputs), then the summary."""
+from contextlib import nullcontext
 import sys
 import time
 from dataclasses import replace
@@ -73,7 +74,7 @@ class Assembly:
     ``progress`` the progress line. ``run_scene`` and the tools that time the step build it."""
 
     def __init__(self, scene, out_dir: Path, video: bool = True, restored=None, vtk_every: float = None,
-                 checkpoint_every: float = None, progress=None, monitor_every: float = None):
+                 checkpoint_every: float = None, progress=None, monitor_every: float = None, video_name: str = None):
         p = scene.params
         bodies = scene.effect(RigidBodies)
         renderer = (Renderer(scene.view, p.frame_width, p.l0, p.speed_max,
@@ -101,7 +102,7 @@ class Assembly:
         if vtk is not None:
             sim.add("vtk", TimeInterval(vtk_every), vtk)
         if renderer is not None:
-            sim.add("frames", TimeInterval(1.0 / p.fps), VideoOutput(renderer, out_dir, scene.name, p.fps))
+            sim.add("frames", TimeInterval(1.0 / p.fps), VideoOutput(renderer, out_dir, video_name or scene.name, p.fps))
         # last of those that write or measure: a checkpoint holds a step whose callbacks have all run
         self.checkpoints = checkpoint.Checkpoints(out_dir, scene, runtime.precision(), checkpoint_every,
                                                   state_of_callbacks, self.diagnostics)
@@ -114,35 +115,41 @@ class Assembly:
 
 def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, checkpoint_every: float = None,
               resume: Path = None, progress_stream=sys.stderr, on_finish=None, vtk_every: float = None,
-              monitor_every: float = None) -> dict:
+              monitor_every: float = None, requests: list = None) -> dict:
     """Run ``scene`` to its t_end, writing video, probe files and summary.json into ``out_dir``.
 
     ``on_finish(solver)``, if given, sees the solver after the last step (the API copies the
     particles there). ``checkpoint_every`` (simulated seconds) writes ``checkpoint.npz`` on that schedule and at the
     end; ``resume`` continues from a checkpoint of the same scene and parameters. A run that blows
     up writes the last state that passed the checks as ``last_good.npz``. ``monitor_every`` (wall
-    seconds) records memory and speed as the run goes (``resources.csv``).
+    seconds) records memory and speed as the run goes (``resources.csv``). A resumed run's video is
+    ``<scene>_from_<t>s.mp4``, from where it resumed, beside the earlier run's. ``requests``: the
+    list of stop signals that a caller's ``stop_requests`` fills (the command line's, from its
+    start); without it the run sets its own handlers.
     """
     out_dir = Path(out_dir)
     restored = None
     if resume is not None:
         restored = checkpoint.load(resume, scene, runtime.precision())  # before anything is written
         scene = replace(scene, probes=restored[1]["probes"])
-    out_dir.mkdir(parents=True, exist_ok=True)
-    remove_partials(out_dir)  # what a killed run left half-written
-    bar = Progress(progress_stream, terminal=progress_stream.isatty(), probes=scene.probes) if progress else None
-    run = Assembly(scene, out_dir, video, restored[1] if restored else None, vtk_every=vtk_every,
-                   checkpoint_every=checkpoint_every, progress=bar, monitor_every=monitor_every)
-    if on_finish is not None:
-        run.sim.add("on finish", None, Finish(on_finish))
-    if restored:
-        run.solver.take_state(restored[0])
-        run.sim.restore_schedules(restored[1]["schedules"])
-        run.sim.solids = restored[1]["solids"]
-    try:
-        run.sim.run()
-    finally:
-        with stop_requests([]):  # the outputs are being completed: a signal now changes nothing
+    own = requests is None
+    requests = [] if own else requests  # a stop signal: the run stops after its step (or before its first)
+    with stop_requests(requests) if own else nullcontext():
+        out_dir.mkdir(parents=True, exist_ok=True)
+        remove_partials(out_dir)  # what a killed run left half-written
+        bar = Progress(progress_stream, terminal=progress_stream.isatty(), probes=scene.probes) if progress else None
+        resumed_at = float(restored[0].counters["time"]) if restored else 0.0
+        run = Assembly(scene, out_dir, video, restored[1] if restored else None, vtk_every=vtk_every,
+                       checkpoint_every=checkpoint_every, progress=bar, monitor_every=monitor_every,
+                       video_name=f"{scene.name}_from_{resumed_at:.6g}s" if resumed_at > 0 else None)
+        if on_finish is not None:
+            run.sim.add("on finish", None, Finish(on_finish))
+        if restored:
+            run.solver.take_state(restored[0])
+            run.sim.restore_schedules(restored[1]["schedules"])
+            run.sim.solids = restored[1]["solids"]
+        try:
+            run.sim.run(requests)
+        finally:
             finished = run.sim.finish()
-    with stop_requests([]):
         return run.record.write(run.sim, finished, resume)  # an OutputError if summary.json cannot be written

@@ -16,8 +16,9 @@ status set; the dicts are the figures of the summary (a ``section`` keeps a call
 under its own key, as the probes' under "probes"), and a callback's ``files`` names what it wrote.
 All callbacks due at one step share one host copy of the particles: ``sim.snapshot()``.
 
-A stop asked by a signal (Ctrl-C's SIGINT, or SIGTERM from a batch scheduler or a Dask nanny) ends
-the run after the current step and its callbacks; ``sim.signal`` names it. An output that cannot
+A stop asked by a signal (Ctrl-C's SIGINT, SIGTERM from a batch scheduler or a Dask nanny, SIGHUP
+when the terminal or the process that started the run goes) ends the run after the current step
+and its callbacks; ``sim.signal`` names it. An output that cannot
 be written (``OutputError``: a full disk) ends the run as ``failed: <the message>``; the finish
 hooks still run, each on its own, so that one failing output does not lose the others.
 """
@@ -30,22 +31,34 @@ import time
 from tmps import faults
 from tmps.errors import OutputError
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+REPEATS_IGNORED = ("SIGHUP",)  # the parent-death signal (tmps.cli.end_with_parent) may come once per thread of the parent
+
+
+class Interrupted(KeyboardInterrupt):
+    """A second stop signal: the run ends at once; ``signal`` names it."""
+
+    def __init__(self, signal_name: str = "SIGINT"):
+        super().__init__(signal_name)
+        self.signal = signal_name
 
 
 @contextmanager
 def stop_requests(requests: list):
-    """While the block runs, SIGINT and SIGTERM append their name to ``requests`` instead of ending
-    the process; a second signal raises KeyboardInterrupt at once. Only in the main thread (a
-    signal handler can be set nowhere else); the previous handlers are restored after."""
+    """While the block runs, SIGINT, SIGTERM and SIGHUP append their name to ``requests`` instead of
+    ending the process; a second signal raises Interrupted at once (not a repeated SIGHUP). Only in the main thread (a signal
+    handler can be set nowhere else); the previous handlers are restored after."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def request(signum, frame):
+        name = signal.Signals(signum).name
+        if requests and name in REPEATS_IGNORED:
+            return
         if requests:
-            raise KeyboardInterrupt
-        requests.append(signal.Signals(signum).name)
+            raise Interrupted(name)
+        requests.append(name)
 
     previous = {sig: signal.signal(sig, request) for sig in STOP_SIGNALS}
     try:
@@ -129,7 +142,7 @@ class Simulation:
         self.status = "not started"
         self.stop_details = {}
         self.signal = None  # the signal that asked the run to stop (SIGINT, SIGTERM), if one did
-        self.clean_stop = True  # False when the run ended mid-step (a second signal) or mid-callbacks
+        self.clean_stop = False  # True once the run ended after a step whose callbacks all ran (or were not due)
         self.errors = []  # the outputs that could not be written (OutputError messages)
         self.solids = list(solids)  # Boxes no fluid may enter; a moving structure updates its own
         self.initialized = False
@@ -200,35 +213,48 @@ class Simulation:
     def done(self) -> bool:
         return self.solver.time >= self.t_end - 0.5 * self.solver.dt
 
-    def run(self) -> str:
+    def run(self, requests: list = None) -> str:
         """Run to t_end. Returns the status: 'finished', 'finished: <reason>', 'stopped: <reason>',
         'interrupted' (a signal, named by ``self.signal``) or 'failed: <an output not written>'.
 
-        SIGINT (Ctrl-C) or SIGTERM ends the run after the current step and its callbacks, so that no
-        output is left half-written; a second signal interrupts at once.
+        SIGINT (Ctrl-C) or SIGTERM ends the run after the current step (and its callbacks, where
+        some are due), so that no output is left half-written; a second signal interrupts at once.
+        ``requests``: the list a caller's ``stop_requests`` fills (it then keeps the signals
+        through the run's finish too); without it the run sets its own handlers.
         """
+        if requests is None:
+            requests = []
+            with stop_requests(requests):
+                return self.run(requests)
         start = time.perf_counter()
-        requests = []
         resumed = self.solver.steps > 0  # callbacks at the resumed step already ran before the checkpoint
         try:
-            with stop_requests(requests):
-                self.initialize()
-                if not resumed:
+            self.initialize()
+            if not resumed:
+                self._run_callbacks()
+            while not self.done() and not requests:
+                whole = True
+                for k in range(self.steps_to_next_check()):  # no callback can be due inside this
+                    if k and requests:  # stop inside the stretch: at a step where nothing is due
+                        whole = False
+                        break
+                    self.solver.step()
+                faults.reach_step(self.solver.steps)
+                if whole:  # at a step where callbacks may be due: they run, also if a stop was asked
                     self._run_callbacks()
-                while not self.done() and not requests:
-                    for _ in range(self.steps_to_next_check()):
-                        self.solver.step()
-                    faults.reach_step(self.solver.steps)
-                    self._run_callbacks()
-            self.status = "interrupted" if requests else "finished"
+            self.status = "finished" if self.done() or not requests else "interrupted"
+            self.clean_stop = True
         except StopSimulation as stop:
             self.status = f"{'finished' if stop.finished else 'stopped'}: {stop.reason}"
             self.stop_details = stop.details
-        except KeyboardInterrupt:
-            self.status, self.clean_stop = "interrupted", False
-            requests.append(requests[0] if requests else "SIGINT")
+            self.clean_stop = stop.finished
+        except Interrupted as stop:
+            self.status = "interrupted"
+            requests.append(stop.signal)
+        except KeyboardInterrupt:  # outside the main thread, Python's own Ctrl-C
+            self.status = "interrupted"
+            requests.append("SIGINT")
         except OutputError as exc:
-            self.clean_stop = False
             self.fail(exc)
         finally:
             self.signal = requests[0] if requests else None

@@ -17,6 +17,7 @@ from tmps.flume.regime import BIN
 from tmps.kinds import Kind
 from tmps.output.files import save_figure, write_csv
 from tmps.probes import BODY_N_RATIO, Probe
+from tmps.rows import Rows
 
 GAUGE_HALF_WIDTH = 0.5 * BIN  # [m]: half of the flume's profile bin
 
@@ -33,7 +34,7 @@ class Gauges(Probe):
         self.l0, self.re, self.n0 = physics.l0, physics.re, physics.n0
         self.bed_at = bed_at  # x -> bed elevation [m]
         self.interval = interval
-        self.rows, self.point_rows = [], []
+        self.rows, self.point_rows = Rows(), Rows()  # (t, level per gauge); (t, u, v, p per point)
 
     def sample(self, sim, snap):
         t = sim.solver.time
@@ -69,7 +70,7 @@ class Gauges(Probe):
         write_csv(out_dir / "gauges.csv", ["t_s"] + names,
                   [(f"{r[0]:.4f}", *(f"{v:.5f}" for v in r[1:])) for r in self.rows])
         out = {"gauges_x_m": list(self.x_levels), "gauge_samples": len(self.rows)}
-        data = np.array(self.rows, float)
+        data = self.rows.array()
         half = data[:, 0] >= 0.5 * data[-1, 0]
         with np.errstate(all="ignore"):
             out["gauge_mean_level_second_half_m"] = [float(np.nanmean(data[half, k + 1])) if np.isfinite(
@@ -98,7 +99,7 @@ class Gauges(Probe):
         ax.set_ylabel("water level above the bed [cm]")
         ax.legend(fontsize=8, ncol=4)
         if self.points:
-            pts = np.array(self.point_rows, float)
+            pts = self.point_rows.array()
             ax = axes[1, 0]
             for k, (px, py) in enumerate(self.points):
                 ax.plot(pts[:, 0], pts[:, 1 + 3 * k], lw=1, label=f"u at ({100 * px:g}, {100 * py:g}) cm")

@@ -11,6 +11,7 @@ from tmps.flume import regime
 from tmps.flume.regime import BIN
 from tmps.kinds import Kind
 from tmps.probes import BODY_N_RATIO
+from tmps.rows import Rows
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,7 @@ class FlumeMeasurements:
         self.gy = np.arange(0.0, p.wall_height + 1e-9, BIN)
         self.sections = {"inlet": inflow.x_end + 2 * p.re_over_l0 * p.l0, "below_step": 0.6 * p.station_x,
                          "station": p.station_x}
-        self.outflow_log = []  # (t, particles removed through the outlet so far)
+        self.outflow_log = Rows()  # (t, particles removed through the outlet so far)
 
     def surface(self, x, y, body):
         """Surface elevation per profile bin: the top of the highest water-body particle (NaN: dry)."""
@@ -124,8 +125,7 @@ class FlumeMeasurements:
                       self.sections, t, removed)
 
     def q_out_over(self, t0, t1) -> float:
-        times = np.array([a for a, _ in self.outflow_log])
-        counts = np.array([b for _, b in self.outflow_log])
+        times, counts = self.outflow_log.column(0), self.outflow_log.column(1)
         c0, c1 = np.interp(t0, times, counts), np.interp(t1, times, counts)
         return (c1 - c0) * self.l0**2 / max(t1 - t0, 1e-12)
 

@@ -31,9 +31,13 @@ from tmps.flume.measurements import FlumeMeasurements, Sample, Window
 from tmps.flume.tailwater import TailwaterController, WeirPlate
 from tmps.output.files import write_csv, write_npz
 from tmps.probes import Probe
+from tmps.rows import Rows
 from tmps.simulation import StopSimulation
 
 ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
+
+
+PHASES = ("spin-up", "settling", "averaging", "averaged")  # a run's phases, in order
 
 
 class SeriesRow(typing.NamedTuple):
@@ -59,13 +63,20 @@ class Level:
     t_steady: float = None
     crest: float = None
     removed_at_steady: int = None  # the outlet's count when the observation began
-    short: list = field(default_factory=list)  # the observation, in regime.WINDOW pieces
+    # the observation, in regime.WINDOW pieces: those closed, summed, with each one's verdict, and the
+    # one being filled (a run's memory then does not grow with its observation)
+    closed: Window = None
+    states: list = field(default_factory=list)  # the verdicts of the closed pieces that count
+    current: Window = None
+
+    def pieces(self) -> list:
+        return [w for w in (self.closed, self.current) if w is not None]
 
     def observation(self):
         """The whole observation (its pieces joined), from the steady state on; None before."""
-        if self.t_steady is None or not self.short:
+        if self.t_steady is None or not self.pieces():
             return None
-        whole = Window.joined(self.short)
+        whole = Window.joined(self.pieces())
         whole.t0, whole.removed0 = self.t_steady, self.removed_at_steady
         return whole
 
@@ -88,7 +99,7 @@ class FlumeMonitor(Probe):
         if self.controller is None:
             self.levels[0].t_frozen = 0.0
         self.next_steady_check = 0.0
-        self.series = []  # SeriesRow per sample
+        self.series = Rows()  # per sample: SeriesRow's fields, the phase as its index in PHASES
         self.recent = deque(maxlen=ROLLING_BLOCKS)  # the run's last average_time, for a run that ends unsteady
 
     @property
@@ -103,8 +114,8 @@ class FlumeMonitor(Probe):
     def sample(self, sim, snap):
         solver, t = sim.solver, sim.solver.time
         sample = self.meter.measure(snap, t, self.outflow_removed(solver))
-        self.series.append(SeriesRow(t, self.phase, sample.station_depth, sample.q["inlet"], sample.q["below_step"],
-                                     sample.q["station"], self.weir.crest))
+        self.series.append((t, PHASES.index(self.phase), sample.station_depth, sample.q["inlet"], sample.q["below_step"],
+                            sample.q["station"], self.weir.crest))
         self.add_to_recent(sample)
         level = self.level
         if self.phase == "spin-up":
@@ -123,11 +134,25 @@ class FlumeMonitor(Probe):
                         for hook in self.on_observation:
                             hook(sim, t)
         elif self.phase == "averaging":
-            if not level.short or t - level.short[-1].t0 >= regime.WINDOW:
-                level.short.append(self.meter.new_window(t, sample.removed))
-            level.short[-1].add(sample)
+            if level.current is None or t - level.current.t0 >= regime.WINDOW:
+                self.close_piece(level)
+                level.current = self.meter.new_window(t, sample.removed)
+            level.current.add(sample)
             if t - level.t_steady >= self.p.average_time:
                 self.end_level(sim, t)
+
+    def counts(self, w: Window) -> bool:
+        """Whether a piece of the observation gets a verdict: it covers at least half a regime.WINDOW."""
+        return bool(w.samples) and w.t1 - w.t0 >= 0.5 * regime.WINDOW - 1.5 * self.interval
+
+    def close_piece(self, level: Level) -> None:
+        """The piece being filled is done: its verdict kept, its sums added to the closed ones'."""
+        w, level.current = level.current, None
+        if w is None:
+            return
+        if self.counts(w):
+            level.states.append(self.meter.regime_of(w, self.q_in)["verdict"])
+        level.closed = w if level.closed is None else Window.joined([level.closed, w])
 
     def end_level(self, sim, t) -> None:
         self.level.crest = self.weir.crest
@@ -161,8 +186,9 @@ class FlumeMonitor(Probe):
         """The regime of a level's observation ``whole``: its time-averaged field, and the verdict
         over its short windows (the last one counts when it covers at least half a regime.WINDOW)."""
         averaged = self.meter.regime_of(whole, self.q_in)
-        short = [w for w in level.short if w.samples and w.t1 - w.t0 >= 0.5 * regime.WINDOW - 1.5 * self.interval]
-        states = [self.meter.regime_of(w, self.q_in)["verdict"] for w in short]
+        last = level.current
+        states = level.states + ([self.meter.regime_of(last, self.q_in)["verdict"]]
+                                 if last is not None and self.counts(last) else [])
         over_time = regime.verdict_over_windows(states, averaged)
         return {**averaged, "averaged_verdict": averaged["verdict"], **over_time}
 
@@ -175,6 +201,11 @@ class FlumeMonitor(Probe):
                 "t_steady_s": level.t_steady, "average_from_s": w.t0, "average_window_s": w.t1 - w.t0,
                 "q_out_over_q_in": removed * self.p.l0**2 / t_avg / self.q_in}
 
+    def series_rows(self):
+        """discharge.csv's rows, as SeriesRow."""
+        for t, phase, *rest in self.series:
+            yield SeriesRow(t, PHASES[int(phase)], *rest)
+
     def write(self, out_dir: Path) -> dict:
         out_dir = Path(out_dir)
         p, meter, level = self.p, self.meter, self.level
@@ -184,7 +215,7 @@ class FlumeMonitor(Probe):
         write_csv(out_dir / "discharge.csv",
                   ["t_s", "phase", "station_depth_m", "q_inlet_m2s", "q_below_step_m2s", "q_station_m2s", "crest_m"],
                   [(f"{r.t:.3f}", r.phase, f"{r.station_depth:.5f}", f"{r.q_inlet:.5f}", f"{r.q_below_step:.5f}",
-                    f"{r.q_station:.5f}", f"{r.crest:.5f}") for r in self.series])
+                    f"{r.q_station:.5f}", f"{r.crest:.5f}") for r in self.series_rows()])
         out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.weir.crest,
                "controller": "target depth" if self.controller is not None else "fixed weir",
                "h_out_target_m": level.target, "controller_settled": level.settled,

@@ -23,7 +23,7 @@ from tmps.errors import InputError
 from tmps.output.files import write_npz
 from tmps.solver import SolverState
 
-FORMAT = "tmps-checkpoint-3"  # 3: the flume's probes in tmps.flume, its samples as named records
+FORMAT = "tmps-checkpoint-4"  # 4: the flume's observation kept as summed pieces and their verdicts
 REQUIRED = ("format", "scene", "params", "precision", "callbacks", "scalars", "particle_x", "particle_v", "particle_p",
             "particle_n", "particle_kind", "particle_id")
 COUNTERS = ("time", "steps", "n_created", "next_id", "n_removed", "n_left", "n_nonfinite", "move", "dt",
@@ -97,17 +97,21 @@ def load(path: Path, scene, precision: str):
 
 class Checkpoints:
     """A callback of the simulation loop: ``checkpoint.npz`` every ``every`` simulated seconds (None:
-    never) and at the end of a run, also one that a signal stopped after its step and callbacks
-    (not one cut mid-step or by an output that failed: its last checkpoint stays); after a
-    blow-up, the state of the last check that passed as ``last_good.npz``. ``callbacks()`` gives
-    the state of the run's callbacks to keep beside the solver's."""
+    never) and at the end of a run that ended cleanly (finished, or stopped by a signal after a
+    step), unless it holds that step already; not at the end of a run cut mid-step, stopped by a
+    check or whose outputs failed: its last checkpoint stays. After a blow-up, the state of the
+    last check that passed as ``last_good.npz``. ``callbacks()`` gives the state of the run's
+    callbacks to keep beside the solver's."""
 
     def __init__(self, out_dir: Path, scene, precision: str, every: float, callbacks, diagnostics):
         self.out_dir, self.scene, self.precision, self.every = Path(out_dir), scene, precision, every
         self.callbacks, self.diagnostics = callbacks, diagnostics
+        self.saved_step = None  # the step of the last checkpoint.npz this run wrote
 
     def save(self, sim, name: str = "checkpoint.npz", state: SolverState = None) -> None:
         save(self.out_dir / name, self.scene, self.precision, state or sim.solver.give_state(), self.callbacks())
+        if name == "checkpoint.npz":
+            self.saved_step = sim.solver.steps
 
     def __call__(self, sim) -> None:
         if sim.solver.steps:
@@ -120,6 +124,7 @@ class Checkpoints:
     def finish(self, sim) -> dict:
         if sim.status.startswith("stopped: blow-up") and self.diagnostics.last_good is not None:
             self.save(sim, "last_good.npz", self.diagnostics.last_good)
-        elif self.every and sim.clean_stop:
+        elif (self.every and sim.clean_stop and not sim.status.startswith("failed")
+              and self.saved_step != sim.solver.steps):
             self.save(sim)
         return {}

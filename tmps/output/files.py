@@ -6,6 +6,7 @@ and leaves the file it would have replaced as it was."""
 import csv
 from contextlib import contextmanager
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ def atomic_path(path):
     try:
         yield tmp
         faults.reach(f"write:{path.name}", tmp)
+        sync(tmp)
         tmp.replace(path)
     except OutputError:
         raise
@@ -31,6 +33,26 @@ def atomic_path(path):
         raise OutputError(path, cause_of(exc, path)) from exc
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def sync(path: Path) -> None:
+    """Flush ``path``'s bytes to the disk, and its folder's entry, so that the rename that follows
+    cannot land before the data (a power cut then leaves the old file or the whole new one)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    try:
+        fd = os.open(Path(path).parent, os.O_RDONLY)
+    except OSError:  # a folder that cannot be opened (not on every system)
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 PARTIAL = ".partial"  # the temporary files: .NAME.partial.SUFFIX, beside the file they become

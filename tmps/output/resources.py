@@ -52,15 +52,20 @@ class ResourceLog:
             self.record(sim, now)  # the first after the start: warm, the kernels compiled
 
     def finish(self, sim) -> dict:
-        """The first and last records of the warm run (from the first check, the kernels compiled)."""
+        """The first and last records of the warm run (from the first check, the kernels compiled,
+        to the last record of the loop), and the memory after the outputs were made (the probes'
+        finish hooks run before this one)."""
+        if not self.rows:  # the run ended before it began
+            return {}
+        loop = self.rows[1:] or self.rows
         if sim.solver.steps != self.rows[-1]["steps"]:
             self.record(sim, time.perf_counter())
-        warm = self.rows[1:] or self.rows
-        timed = [r for r in warm[1:] if r["ns_per_particle_step"] is not None]
-        first, last = warm[0], warm[-1]
+        timed = [r for r in loop[1:] if r["ns_per_particle_step"] is not None]
+        first, last = loop[0], loop[-1]
         return {"resources": {
             "every_s": self.every, "records": len(self.rows),
             "resident_MiB_first": first["resident_MiB"], "resident_MiB_last": last["resident_MiB"],
             "resident_growth_percent": 100 * (last["resident_MiB"] / first["resident_MiB"] - 1),
+            "resident_MiB_after_outputs": resident_mib(),
             "ns_per_particle_step_first": timed[0]["ns_per_particle_step"] if timed else None,
             "ns_per_particle_step_last": timed[-1]["ns_per_particle_step"] if timed else None}}

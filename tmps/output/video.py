@@ -18,8 +18,8 @@ import struct
 import numpy as np
 
 from tmps import faults
-from tmps.errors import OutputError
-from tmps.output.files import partial_path, save_image
+from tmps.errors import OutputError, cause_of
+from tmps.output.files import partial_path, save_image, sync
 
 
 def mp4_boxes(path: Path) -> list:
@@ -123,7 +123,12 @@ class VideoWriter:
             self.partial.unlink(missing_ok=True)
             raise OutputError(self.path, cause)
         faults.reach(f"write:{self.path.name}", self.partial)
-        self.partial.replace(self.path)
+        try:
+            sync(self.partial)
+            self.partial.replace(self.path)
+        except OSError as exc:
+            self.partial.unlink(missing_ok=True)
+            raise OutputError(self.path, cause_of(exc, self.path)) from exc
 
 
 class VideoOutput:

@@ -36,7 +36,9 @@ class VtkWriter:
         return {"entries": list(self.entries), "walls_key": self.walls_key}
 
     def restore(self, state: dict) -> None:
-        self.entries, self.walls_key = list(state["entries"]), state["walls_key"]
+        self.entries = list(state["entries"])
+        # the walls again if this folder lacks them (a resume into another --out)
+        self.walls_key = state["walls_key"] if (self.folder / "walls.vtu").exists() else None
 
     @property
     def files(self) -> list:

@@ -165,7 +165,7 @@ def sweep(scene, grid: dict = None, sets=(), jobs: int = None, scheduler: str = 
         folder.mkdir(parents=True, exist_ok=True)
         entry = {"summary": result["summary"], "error": result["error"], "where": where}
         if result["summary"] is not None and result["error"] is None:
-            if not (folder / "summary.json").exists():  # a worker's run: a local one wrote its own
+            if not finished(folder):  # a worker's run: a local one wrote its own
                 write_json(folder / "summary.json", result["summary"])
             write_json(folder / "point.json", {"where": where, "point": named[key], "process_s": result.get("process_s"),
                                                "command": result.get("command")}, indent=None)

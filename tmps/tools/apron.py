@@ -23,8 +23,8 @@ and which blocks' approach speed exceeds it. The flow's regime at each level is 
 bed cells the regime's near-bed velocity is measured in.
 
 Writes DIR/apron.csv (one row per level), DIR/apron.md and DIR/apron.png (top: approach speed above
-each block per level, U_c for both C, the blocks that moved marked; bottom: per level, the blocks
-that moved, and the regime).
+each block per level, U_c for both C, the blocks that moved marked; bottom: per level, the largest
+displacement of a block against half and a tenth of its size, the verdict and the regime).
 """
 import argparse
 import json
@@ -83,6 +83,7 @@ def level_row(level: float, summary: dict, params, regimes: dict) -> dict:
            "began_to_move_ids": " ".join(map(str, began)), "first_to_move": first,
            "first_x_m": x_of.get(first) if first is not None else None,
            "t_first_motion_s": bodies.get("t_first_motion_s"), "observed_s": bodies.get("observed_s"),
+           "largest_displacement_m": max((b["largest_displacement_m"] for b in blocks), default=None),
            "largest_approach_speed_m_per_s": float(np.nanmax(speeds)) if speeds and np.isfinite(speeds).any() else None,
            "at_block": int(np.nanargmax(speeds)) if speeds and np.isfinite(speeds).any() else None,
            "u_c_high_turbulence_m_per_s": u_c["high turbulence"], "u_c_low_turbulence_m_per_s": u_c["low turbulence"],
@@ -143,14 +144,19 @@ def figure(path: Path, rows: list, params) -> None:
                   "block while held, against Isbash", fontsize=10)
     top.legend(fontsize=7, ncol=2)
     depth = [100 * r["target_m"] for r in rows]
-    moved = [r["moved"] or 0 for r in rows]
-    bottom.bar(depth, moved, width=0.5, color=["tab:red" if m else "tab:green" for m in moved])
-    for d, r in zip(depth, rows):
-        bottom.text(d, (r["moved"] or 0) + 0.2, f"{r['verdict'] or r['status']}\n{r['regime_fixed_bed']}", ha="center",
-                    va="bottom", fontsize=7)
+    shift = [100 * (r["largest_displacement_m"] or 0.0) for r in rows]
+    size = 100 * params.block_size
+    bottom.bar(depth, shift, width=0.5, color=["tab:red" if r["moved"] else "tab:green" for r in rows])
+    bottom.axhline(0.5 * size, color="tab:red", ls="--", lw=1, label="half the block's size: moved")
+    bottom.axhline(0.1 * size, color="0.4", ls=":", lw=1, label="a tenth: began to move")
+    top_of = max(max(shift, default=0.0), 0.5 * size) * 1.45
+    for d, r, h in zip(depth, rows, shift):
+        bottom.text(d, h + 0.02 * top_of, f"{r['verdict'] or r['status']}\n{r['moved'] or 0} moved\n{r['regime_fixed_bed']}",
+                    ha="center", va="bottom", fontsize=7)
     bottom.set_xlabel("tailwater depth target [cm]")
-    bottom.set_ylabel("blocks moved")
-    bottom.set_ylim(0, max(max(moved) + 3, 4))
+    bottom.set_ylabel("largest displacement of a block [cm]")
+    bottom.set_ylim(0, top_of)
+    bottom.legend(fontsize=7, loc="upper right")
     save_figure(fig, path)
     plt.close(fig)
 

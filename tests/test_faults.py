@@ -287,7 +287,7 @@ def test_sigterm_is_a_clean_stop_that_resumes_bit_for_bit(tmp_path):
 @pytest.mark.parametrize("after_s", [0.8, 1.6, 2.4])
 def test_sigterm_while_the_run_starts_is_exit_143_without_a_traceback(tmp_path, after_s):
     """Early: in the imports, the input checks, Taichi's start or the first kernels' compile."""
-    run = start("dam_break", *SMALL, "--t-end", "1.0", "--out", tmp_path)
+    run = start("dam_break", *SMALL, "--t-end", "5.0", "--out", tmp_path)  # far from done when the signal comes
     time.sleep(after_s)
     run.send_signal(signal.SIGTERM)
     out, err = run.communicate(timeout=120)
@@ -298,7 +298,7 @@ def test_sigterm_while_the_run_starts_is_exit_143_without_a_traceback(tmp_path, 
     if (tmp_path / "summary.json").exists():  # the run had begun: it stopped as soon as it could
         summary = json.loads((tmp_path / "summary.json").read_text())
         assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
-        assert summary["simulated_time_s"] < 1.0
+        assert summary["simulated_time_s"] < 5.0
     else:
         assert err.strip().splitlines()[-1] == "tmps: dam_break: stopped by SIGTERM before the run began", err
 

@@ -77,9 +77,6 @@ def check_out_dir(path: Path) -> None:
         raise InputError(f"--out {str(path)!r}: cannot write in {str(ancestor)!r} (permission denied)")
 
 
-
-
-
 def _print_summary(summary: dict) -> None:
     keys = ["scene", "status", "arch", "precision", "steps", "simulated_time_s", "wall_time_s", "ns_per_particle_step",
             "particle_steps_per_s", "max_speed_m_per_s", "max_courant_flow", "courant_acoustic",

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from tmps.geometry import first_inside
 from tmps.kinds import Kind
 from tmps.simulation import StopSimulation
 
@@ -44,13 +45,11 @@ class Diagnostics:
         fast = fluid & (speed2 > self.speed_limit ** 2)
         if fast.any():
             return f"speed above the sound speed c = {self.speed_limit:.3g} m/s", np.flatnonzero(fast)
-        half = 0.5 * self.physics.l0
         columns = np.asfortranarray(x)  # each coordinate contiguous for Box.contains
-        for box in solids:
-            inside = fluid & box.grown(-half).contains(columns)
-            if inside.any():
-                return (f"fluid inside the solid [{box.x0:.4g}, {box.x1:.4g}] x [{box.y0:.4g}, {box.y1:.4g}] m",
-                        np.flatnonzero(inside))
+        found = first_inside(solids, columns, fluid, 0.5 * self.physics.l0)
+        if found is not None:
+            box, ids = found
+            return f"fluid inside the solid [{box.x0:.4g}, {box.x1:.4g}] x [{box.y0:.4g}, {box.y1:.4g}] m", ids
         return None
 
     def __call__(self, sim):

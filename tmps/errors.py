@@ -20,16 +20,21 @@ class OutputError(OSError):
 def cause_of(exc: OSError, path=None) -> str:
     """What an OSError from writing ``path`` means, in words: its message, and for a file size
     limit or a full disk, which of them."""
+    return described(exc.errno, exc.strerror or str(exc) or type(exc).__name__, path)
+
+
+def described(code, text: str, path=None) -> str:
+    """``text`` of a write's failure with errno ``code``: for a file size limit (EFBIG), the limit;
+    for a full disk (ENOSPC), the bytes free beside ``path``."""
     import errno
     import os
     import resource
     import shutil
 
-    text = exc.strerror or str(exc) or type(exc).__name__
-    if exc.errno == errno.EFBIG:
+    if code == errno.EFBIG:
         limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
         return text + (f" (the file size limit of {limit} bytes is reached)" if limit != resource.RLIM_INFINITY else "")
-    if exc.errno == errno.ENOSPC and path is not None:
+    if code == errno.ENOSPC and path is not None:
         try:
             return text + f" ({shutil.disk_usage(os.path.dirname(os.path.abspath(path))).free} bytes free)"
         except OSError:

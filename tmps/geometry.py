@@ -92,6 +92,17 @@ def chebyshev_depth(solid: np.ndarray, layers: int = None, open_edges: bool = Fa
     return depth
 
 
+def first_inside(solids, xy: np.ndarray, which: np.ndarray, margin: float):
+    """The first solid box with a particle of ``which`` more than ``margin`` inside it, and those
+    particles' indices; None if there is none. A box no thicker than 2 margin holds none."""
+    for box in solids:
+        if box.width > 2 * margin and box.height > 2 * margin:
+            inside = which & box.grown(-margin).contains(xy)
+            if inside.any():
+                return box, np.flatnonzero(inside)
+    return None
+
+
 MAX_LATTICE_NODES = 20_000_000  # a scene's lattice (its particles and the empty nodes among them), ~1 GB to build
 
 

@@ -1,6 +1,5 @@
 """Run a scene: the solver and the simulation loop with the run's callbacks (diagnostics, the
 time-step guard's verdict, the probes, the outputs), then the summary."""
-from contextlib import nullcontext
 import sys
 import time
 from dataclasses import replace
@@ -125,16 +124,15 @@ def run_scene(scene, out_dir: Path, video: bool = True, progress: bool = False, 
     seconds) records memory and speed as the run goes (``resources.csv``). A resumed run's video is
     ``<scene>_from_<t>s.mp4``, from where it resumed, beside the earlier run's. ``requests``: the
     list of stop signals that a caller's ``stop_requests`` fills (the command line's, from its
-    start); without it the run sets its own handlers.
+    start); without it the run keeps its own.
     """
     out_dir = Path(out_dir)
     restored = None
     if resume is not None:
         restored = checkpoint.load(resume, scene, runtime.precision())  # before anything is written
         scene = replace(scene, probes=restored[1]["probes"])
-    own = requests is None
-    requests = [] if own else requests  # a stop signal: the run stops after its step (or before its first)
-    with stop_requests(requests) if own else nullcontext():
+    requests = [] if requests is None else requests  # a stop signal: the run stops after its step (or before its first)
+    with stop_requests(requests):  # a caller's handlers again, if it set them (the same list)
         out_dir.mkdir(parents=True, exist_ok=True)
         remove_partials(out_dir)  # what a killed run left half-written
         bar = Progress(progress_stream, terminal=progress_stream.isatty(), probes=scene.probes) if progress else None

@@ -22,7 +22,7 @@ import numpy as np
 from tmps import catalogue
 from tmps.effects import Effect, registered
 from tmps.errors import InputError, require
-from tmps.geometry import Box, ParticleSet, dummy_layers_for
+from tmps.geometry import Box, ParticleSet, dummy_layers_for, first_inside
 from tmps.weights import lattice_constants
 
 SCENES_DIR = catalogue.FOLDER  # the packaged scenes (the project's scenes/)
@@ -168,12 +168,10 @@ class Scene:
         water = (kinds == Kind.FLUID) | (kinds == Kind.INFLOW)
         require(water.any() or {"inflow", "bodies"} & set(self.effect_names), "particles", "no water",
                 "a scene needs fluid particles, an inflow that brings them, or bodies that move")
-        inner = 0.25 * self.physics.l0  # a fluid particle this far inside a solid box is in the solid
-        for box in self.solids:
-            inside = water & box.grown(-inner).contains(x) if (box.width > 2 * inner and box.height > 2 * inner) else None
-            if inside is not None and inside.any():
-                raise InputError(f"particles: {int(inside.sum())} fluid particles lie inside the solid {box}; "
-                                 "a solid (wall, step, weir) must hold no water")
+        found = first_inside(self.solids, x, water, 0.25 * self.physics.l0)  # this far inside: in the solid
+        if found is not None:
+            raise InputError(f"particles: {len(found[1])} fluid particles lie inside the solid {found[0]}; "
+                             "a solid (wall, step, weir) must hold no water")
 
     def effect(self, kind: type):
         """The scene's effect record of this class, or None."""

@@ -18,9 +18,9 @@ All callbacks due at one step share one host copy of the particles: ``sim.snapsh
 
 A stop asked by a signal (Ctrl-C's SIGINT, SIGTERM from a batch scheduler or a Dask nanny, SIGHUP
 when the terminal or the process that started the run goes) ends the run after the current step
-and its callbacks; ``sim.signal`` names it. An output that cannot
-be written (``OutputError``: a full disk) ends the run as ``failed: <the message>``; the finish
-hooks still run, each on its own, so that one failing output does not lose the others.
+and its callbacks; ``sim.signal`` names it. An output that cannot be written (``OutputError``: a
+full disk) ends the run as ``failed: <the message>``; the finish hooks still run, each on its own,
+so that one failing output does not lose the others.
 """
 from contextlib import contextmanager
 import math
@@ -32,7 +32,7 @@ from tmps import faults
 from tmps.errors import OutputError
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-REPEATS_IGNORED = ("SIGHUP",)  # the parent-death signal (tmps.cli.end_with_parent) may come once per thread of the parent
+REPEATS_IGNORED = ("SIGHUP",)  # the parent-death signal (tmps.cli.end_with_parent) comes once per thread of the parent
 
 
 class Interrupted(KeyboardInterrupt):
@@ -46,8 +46,9 @@ class Interrupted(KeyboardInterrupt):
 @contextmanager
 def stop_requests(requests: list):
     """While the block runs, SIGINT, SIGTERM and SIGHUP append their name to ``requests`` instead of
-    ending the process; a second signal raises Interrupted at once (not a repeated SIGHUP). Only in the main thread (a signal
-    handler can be set nowhere else); the previous handlers are restored after."""
+    ending the process; a second signal raises Interrupted at once (not a repeated SIGHUP). Only in
+    the main thread (a signal handler can be set nowhere else); the previous handlers are restored
+    after. Blocks nest: an inner one with the same list changes nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -220,28 +221,26 @@ class Simulation:
         SIGINT (Ctrl-C) or SIGTERM ends the run after the current step (and its callbacks, where
         some are due), so that no output is left half-written; a second signal interrupts at once.
         ``requests``: the list a caller's ``stop_requests`` fills (it then keeps the signals
-        through the run's finish too); without it the run sets its own handlers.
+        through the run's finish too); without it the run keeps its own.
         """
-        if requests is None:
-            requests = []
-            with stop_requests(requests):
-                return self.run(requests)
+        requests = [] if requests is None else requests
         start = time.perf_counter()
         resumed = self.solver.steps > 0  # callbacks at the resumed step already ran before the checkpoint
         try:
-            self.initialize()
-            if not resumed:
-                self._run_callbacks()
-            while not self.done() and not requests:
-                whole = True
-                for k in range(self.steps_to_next_check()):  # no callback can be due inside this
-                    if k and requests:  # stop inside the stretch: at a step where nothing is due
-                        whole = False
-                        break
-                    self.solver.step()
-                faults.reach_step(self.solver.steps)
-                if whole:  # at a step where callbacks may be due: they run, also if a stop was asked
+            with stop_requests(requests):  # a caller's handlers again, if it set them (the same list)
+                self.initialize()
+                if not resumed:
                     self._run_callbacks()
+                while not self.done() and not requests:
+                    whole = True
+                    for k in range(self.steps_to_next_check()):  # no callback can be due inside this
+                        if k and requests:  # stop inside the stretch: at a step where nothing is due
+                            whole = False
+                            break
+                        self.solver.step()
+                    faults.reach_step(self.solver.steps)
+                    if whole:  # at a step where callbacks may be due: they run, also if a stop was asked
+                        self._run_callbacks()
             self.status = "finished" if self.done() or not requests else "interrupted"
             self.clean_stop = True
         except StopSimulation as stop:

@@ -27,6 +27,7 @@ def atomic_path(path):
         faults.reach(f"write:{path.name}", tmp)
         sync(tmp)
         tmp.replace(path)
+        sync_folder(path.parent)
     except OutputError:
         raise
     except OSError as exc:
@@ -36,15 +37,19 @@ def atomic_path(path):
 
 
 def sync(path: Path) -> None:
-    """Flush ``path``'s bytes to the disk, and its folder's entry, so that the rename that follows
-    cannot land before the data (a power cut then leaves the old file or the whole new one)."""
+    """Flush ``path``'s bytes to the disk before it is renamed, so that the rename cannot land
+    before the data (a power cut then leaves the old file or the whole new one)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def sync_folder(folder: Path) -> None:
+    """Flush a folder's entries after a rename in it, so that the rename itself is kept."""
     try:
-        fd = os.open(Path(path).parent, os.O_RDONLY)
+        fd = os.open(folder, os.O_RDONLY)
     except OSError:  # a folder that cannot be opened (not on every system)
         return
     try:

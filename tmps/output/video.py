@@ -18,8 +18,8 @@ import struct
 import numpy as np
 
 from tmps import faults
-from tmps.errors import OutputError, cause_of
-from tmps.output.files import partial_path, save_image, sync
+from tmps.errors import OutputError, cause_of, described
+from tmps.output.files import partial_path, save_image, sync, sync_folder
 
 
 def mp4_boxes(path: Path) -> list:
@@ -56,18 +56,18 @@ def mp4_complete(path: Path) -> bool:
 
 
 def why_unwritable(path: Path) -> str:
-    """The likely cause when the encoder could not write ``path``: a file size limit it reached, a
-    full disk, or neither known."""
+    """The likely cause when the encoder (which reports no errno) could not write ``path``: a file
+    size limit it reached, a full disk, or neither known."""
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
     size = os.path.getsize(path) if os.path.exists(path) else 0
     if limit != resource.RLIM_INFINITY and size >= limit // 2:
-        return f"{os.strerror(errno.EFBIG)} (the file size limit of {limit} bytes is reached)"
+        return described(errno.EFBIG, os.strerror(errno.EFBIG))
     try:
         free = shutil.disk_usage(os.path.dirname(os.path.abspath(path))).free
     except OSError:
         free = None
     if free is not None and free < 16 * 2**20:
-        return f"{os.strerror(errno.ENOSPC)} ({free} bytes free)"
+        return described(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
     return "the video encoder (ffmpeg) stopped before the file was complete"
 
 
@@ -126,6 +126,7 @@ class VideoWriter:
         try:
             sync(self.partial)
             self.partial.replace(self.path)
+            sync_folder(self.path.parent)
         except OSError as exc:
             self.partial.unlink(missing_ok=True)
             raise OutputError(self.path, cause_of(exc, self.path)) from exc

@@ -14,11 +14,12 @@ def load(path):
 
 
 @pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []),
+                                          ("plunging.py", ["--set", "inflow_profile=log"]),
                                           pytest.param("bed_protection.py", ["--set", "release_at=0.01"],
                                                        marks=pytest.mark.slow), pytest.param(
     "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"],
     marks=pytest.mark.slow)],
-                         ids=["dam_break_f64", "plunging_f32", "apron_of_blocks_f32", "compressed_tank_guard_collision_f32"])
+                         ids=["dam_break_f64", "plunging_f32", "plunging_log_inflow_f32", "apron_of_blocks_f32", "compressed_tank_guard_collision_f32"])
 def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     common = [SCENES / scene, "--set", "l0=0.01", "--no-video", "--checkpoint-every", "0.02", *extra]
     straight = run_cli(*common, "--t-end", "0.04", "--out", tmp_path / "straight")

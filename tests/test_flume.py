@@ -30,7 +30,7 @@ def flume_run():
             if not ledger["balanced"]:
                 record["unbalanced_steps"].append((step, ledger))
         if step % 500 == 0:
-            spawned = solver.runtime("inflow").columns * inflow.rows
+            spawned = int(solver.runtime("inflow").columns.sum())  # particles the rows appended
             record["inflow_volume"].append((solver.time, spawned * scene.physics.l0**2))
             snap = solver.state.snapshot()
             water = snap["kind"] == Kind.FLUID
@@ -99,6 +99,11 @@ BAD_FLUME = [
     (["--set", "station_x=2.0"], "station_x"),
     (["--set", "h_weir=none", "--set", "h_out=none"], "give a weir crest height"),
     (["--set", "h_out_levels=0.12,0.5"], "h_out_levels = 0.5"),
+    (["--set", "inflow_profile=parabolic"], "inflow_profile = 'parabolic': choose one of uniform, power, log"),
+    (["--set", "profile_exponent=0"], "profile_exponent = 0"),
+    (["--set", "bed_roughness=0.2"], "bed_roughness = 0.2"),
+    (["--set", "hold_gain=-1"], "hold_gain = -1"),
+    (["--set", "station_reach=0.001"], "station_reach = 0.001"),
     (["--set", "h_out_levels=0.12,deep"], "comma-separated finite numbers"),
 ]
 
@@ -129,7 +134,7 @@ def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_p
 
 
 @pytest.mark.slow  # two tailwater levels at l0 = 10 mm: minutes
-def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
+def test_the_tailwater_controller_settles_at_each_level_and_holds_it_while_observed(tmp_path):
     """Weir-equation start and PI steps, then a new target as a regime map sets it: at l0 = 10 mm
     the crest froze 10.0 s after the start for 10.92 cm (the "integral" rule took
     22.1 s) and 12.1 s after the step to 13.87 cm (20.1 s when the step came 1 s earlier: the pool
@@ -141,26 +146,38 @@ def test_the_tailwater_controller_settles_at_each_level_of_a_run(tmp_path):
     among its other neighbours or after them) the crest froze after 10.0, 10.0, 22.1 and 10.0 s
     for 10.92 cm and 14.1, 16.1, 20.0 and 18.1 s for 13.87 cm, the largest departure after the
     start 1.2-6.3 mm. Held: settled by the tolerance within 25 s, before control_max_time (30 s)
-    would freeze it, and no departure of 7 mm."""
+    would freeze it, and no departure of 7 mm.
+
+    After the freeze the pool keeps adjusting: with the crest fixed there (``hold_gain=0``) the
+    two levels were observed 2.1 and 2.9 mm below their targets. The hold corrects the crest
+    through settling and the observation, which begins once two intervals have held the target:
+    each level's observed mean within 1 mm of its target. (Its 1 s windows scatter about that mean
+    by the surface's noise at this spacing, about 0.8 mm: their largest departure is reported.)"""
     targets = (0.1092, 0.1387)
     done = run_cli(SCENES / "undular.py", "--set", "l0=0.01", "--set", f"h_out={targets[0]}", "--set",
-                   f"h_out_levels={targets[1]}", "--set", "h_init=none", "--set", "average_time=2", "--t-end", "50",
+                   f"h_out_levels={targets[1]}", "--set", "h_init=none", "--set", "average_time=4", "--t-end", "80",
                    "--no-video",
                    "--out", tmp_path)
     assert done.returncode == 0, done.stderr
     probes = json.loads((tmp_path / "summary.json").read_text())["probes"]
     assert probes["phase_reached"] == "averaged" and len(probes["levels"]) == 2
-    control = np.genfromtxt(tmp_path / "control.csv", delimiter=",", names=True)
+    control = np.genfromtxt(tmp_path / "control.csv", delimiter=",", names=True, dtype=None, encoding=None)
     for level, target in zip(probes["levels"], targets):
         assert level["h_out_target_m"] == target
         assert level["controller_settled"] and level["t_crest_frozen_s"] - level["t_start_s"] <= 25.0
-        # held through the observation, to within 0.4 l0: at l0 = 10 mm the surface is the top of
-        # particles 1 cm across (measured: 2.1 and 2.9 mm below the targets over 2 s)
-        assert abs(level["h_out_m"] - target) <= 0.004
+        assert abs(level["h_out_m"] - target) <= 0.001  # held through the observation
+        depths = level["window_depths_m"]
+        assert len(depths) == 4 and level["largest_window_departure_m"] == pytest.approx(
+            max(abs(d - target) for d in depths))
         mine = control[control["target_m"] == target]
-        assert abs(mine["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
-        assert abs(mine["station_depth_m"][0] - target) <= 0.010  # the weir equation's start
-        assert np.abs(mine["station_depth_m"][1:] - target).max() <= 0.007  # no swing of a centimetre
-        assert level["regime"]["windows"] == 2 and level["regime"]["verdict"] in regime.VERDICTS
+        before, held = mine[mine["mode"] == "control"], mine[mine["mode"] == "hold"]
+        assert abs(before["station_depth_m"][-1] - target) <= 0.001  # the freezing interval's depth
+        assert abs(before["station_depth_m"][0] - target) <= 0.010  # the weir equation's start
+        assert np.abs(before["station_depth_m"][1:] - target).max() <= 0.007  # no swing of a centimetre
+        assert len(held) >= 3 and held["t_s"].min() > level["t_crest_frozen_s"]
+        # the observation began once two of the hold's intervals were within the tolerance
+        ahead = held[held["t_s"] <= level["t_steady_s"]]
+        assert len(ahead) >= 2 and np.all(np.abs(ahead["error_m"][-2:]) <= 0.001)
+        assert level["regime"]["windows"] == 4 and level["regime"]["verdict"] in regime.VERDICTS
     rows = np.genfromtxt(tmp_path / "levels.csv", delimiter=",", names=True, dtype=None, encoding=None)
     assert len(rows) == 2 and (tmp_path / "level_01_figure.png").exists()

@@ -5,6 +5,7 @@
 - ``measurements``: what each snapshot measures (a ``Sample``) and the windows that average it;
 - ``monitor``: the probe that runs the phases (spin-up, settling, observation) and writes the files;
 - ``regime``: the verdict on the flow below the drop, from the averaged fields;
+- ``approach``: the approach flow's velocity profile at the inlet and the step edge;
 - ``gauges``: water-level gauges and point probes (also used by the tank scenes);
 - ``figure``: the paper-style figure of the averaged surface and velocity field.
 """

@@ -16,6 +16,7 @@ import numpy as np
 from tmps.effects import Inflow, Outflow
 from tmps.effects.bodies import BodyLog, ReleaseAt, place_bodies, release_bodies
 from tmps.errors import require
+from tmps.flume.approach import ApproachProfile
 from tmps.flume.gauges import Gauges
 from tmps.flume.monitor import FlumeMonitor
 from tmps.flume.tailwater import crest_for
@@ -35,12 +36,16 @@ class FlumeParams(SceneParams):
     h_in: float = 0.05  # inflow depth [m]
     v_in: float = 0.8  # inflow velocity [m/s] (q_in = 400 cm^2/s)
     upstream_length: float = 0.30  # inlet section to step face [m]
+    inflow_profile: str = "uniform"  # the inlet's velocity profile: uniform, power or log (tmps.effects.inflow)
+    profile_exponent: float = 1.0 / 7.0  # the power law's exponent [-]
+    bed_roughness: float = 0.001  # the log law's Nikuradse roughness of the approach channel's bed [m]
     weir_x: float = 1.40  # upstream face of the weir plate, from the step face [m]
     weir_thickness: typing.Optional[float] = None  # plate thickness [m], at least 3 l0; None: 4 l0
     h_weir: typing.Optional[float] = None  # fixed crest height [m]; with h_out, the controller's start
     h_out: typing.Optional[float] = None  # target tailwater depth at station_x [m]; None: fixed weir
     h_out_levels: typing.Tuple[float, ...] = ()  # further targets, each held and observed in turn after h_out [m]
     station_x: float = 1.00  # where the tailwater depth is measured [m]
+    station_reach: float = 0.10  # the station depth: the mean surface over this reach centred on station_x [m]
     h_init: typing.Optional[float] = None  # initial still-water depth below the step [m]
     gauges_x: typing.Tuple[float, ...] = ()  # water-level gauges besides those at 10, 30, 60 cm and the station [m]
     probe_points: typing.Tuple[float, ...] = ()  # point probes of u, v, P: x1,y1,x2,y2,... [m]
@@ -54,6 +59,8 @@ class FlumeParams(SceneParams):
     control_ki: float = 0.6  # "pi": crest change per metre of depth error, each interval
     control_tolerance: float = 0.001  # |depth error| [m] that counts as settled
     control_max_time: float = 30.0  # crest freezes at the latest then [s]
+    hold_gain: float = 0.5  # after the freeze: crest change per metre of depth error, each hold_interval (0: fixed)
+    hold_interval: float = 2.0  # the hold's period [s]
     steady_window: float = 1.0  # outflow is averaged over this window [s]
     steady_tolerance: float = 0.02  # steady: |q_out / q_in - 1| below this
     average_time: float = 4.0  # observation after the steady state: averaged, and in regime.WINDOW pieces [s]
@@ -67,6 +74,7 @@ class FlumeParams(SceneParams):
         require(self.h_in > 0, "h_in", self.h_in, "inflow depth must be > 0 m")
         require(self.v_in > 0, "v_in", self.v_in, "inflow velocity must be > 0 m/s")
         require(self.h_in >= 2 * self.l0, "h_in", self.h_in, f"inflow depth must be >= 2 l0 = {2 * self.l0} m")
+        flume_inflow(self)  # the profile's parameters, checked
         require(self.h_step >= 0, "h_step", self.h_step, "step height must be >= 0 m")
         require(self.upstream_length >= 4 * self.re_over_l0 * self.l0, "upstream_length", self.upstream_length,
                 f"must be >= 4 r_e = {4 * self.re_over_l0 * self.l0:.4g} m")
@@ -80,6 +88,10 @@ class FlumeParams(SceneParams):
                     f"({self.h_step + self.h_in:.4g}, {self.wall_height:.4g}] m")
         require(0 < self.station_x < self.weir_x, "station_x", self.station_x,
                 f"the station must lie between the step (0) and the weir (weir_x = {self.weir_x} m)")
+        require(0.01 <= self.station_reach and 0 < self.station_x - 0.5 * self.station_reach
+                and self.station_x + 0.5 * self.station_reach < self.weir_x, "station_reach", self.station_reach,
+                f"the station's reach must be at least one profile bin (0.01 m) and lie between the step and the weir: "
+                f"[0.01, {2 * min(self.station_x, self.weir_x - self.station_x):.4g}) m")
         require(self.h_weir is not None or self.h_out is not None, "h_weir", self.h_weir,
                 "give a weir crest height h_weir or a target tailwater depth h_out")
         if self.h_weir is not None:
@@ -111,6 +123,9 @@ class FlumeParams(SceneParams):
         require(self.controller in ("pi", "integral"), "controller", self.controller, "choose pi or integral")
         require(self.control_start is None or self.control_start >= 0, "control_start", self.control_start,
                 "must be >= 0 s (or none: 4 s with pi, 2 s with integral)")
+        require(0 <= self.hold_gain <= 1.5, "hold_gain", self.hold_gain,
+                "the hold's gain must be in [0, 1.5] (0: the crest stays where it froze)")
+        require(self.hold_interval > 0, "hold_interval", self.hold_interval, "the hold's period must be > 0 s")
         require(0 <= self.control_kp <= 2 and 0 < self.control_ki <= 2, "control_ki", (self.control_kp, self.control_ki),
                 "PI gains must be in [0, 2] (kp) and (0, 2] (ki)")
         require(self.average_time > 0 and self.steady_window > 0, "average_time", self.average_time,
@@ -174,13 +189,20 @@ class FlumeGeometry:
         return np.where(np.asarray(x) < 0.0, p.h_step, 0.0)
 
 
+def flume_inflow(p: FlumeParams) -> Inflow:
+    """The flume's inlet: h_in deep at v_in on the upstream bed, its rows at the scene's profile."""
+    return Inflow(x_end=-p.upstream_length, bed=p.h_step, depth=p.h_in, velocity=p.v_in, l0=p.l0,
+                  profile=p.inflow_profile, exponent=p.profile_exponent, roughness=p.bed_roughness)
+
+
 def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None) -> Scene:
     """The flume of ``p``; with ``bodies`` (tmps.effects.bodies.Body), those bodies in it, held
     until the observation begins (the tailwater set and the flow steady), or until ``release_at``
     [s] if given, then free."""
     l0 = p.l0
-    inflow = Inflow(x_end=-p.upstream_length, bed=p.h_step, depth=p.h_in, velocity=p.v_in, l0=l0)
-    physics = Physics.from_params(p, u_max=math.sqrt(p.v_in**2 + 2 * p.g * (p.h_step + p.h_in)), q_in=inflow.discharge)
+    inflow = flume_inflow(p)
+    u_top = float(inflow.row_velocities.max())
+    physics = Physics.from_params(p, u_max=math.sqrt(u_top**2 + 2 * p.g * (p.h_step + p.h_in)), q_in=inflow.discharge)
     t = physics.wall_thickness
     x_outlet = p.weir_x + p.plate_thickness
     x0 = inflow.x_start - t
@@ -200,7 +222,9 @@ def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None) -> Scene:
     kinds = base.kinds.copy()
     velocities = base.velocities.copy()
     upstream = (base.kinds == Kind.FLUID) & (base.positions[:, 0] < 0.0)
-    velocities[upstream] = (p.v_in, 0.0)
+    row = np.clip(np.floor((base.positions[:, 1] - p.h_step) / l0).astype(int), 0, inflow.rows - 1)
+    velocities[upstream, 0] = inflow.row_velocities[row[upstream]]  # the approach channel starts with the inlet's profile
+    velocities[upstream, 1] = 0.0
     kinds[upstream & (base.positions[:, 0] < inflow.x_end)] = Kind.INFLOW
     plate = weir_plate(p, t, crest)
     keep = ~((kinds == Kind.FLUID) & (base.positions[:, 0] > p.weir_x - 0.5 * l0))  # no water in the plate
@@ -228,6 +252,7 @@ def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None) -> Scene:
                     bed_at=functools.partial(FlumeGeometry.bed_at, p))
     return Scene(name=name, params=p, physics=physics, effects=effects, particles=particles,
                  domain=Box(x0 - 2 * l0, -t - 2 * l0, x_outlet + 2 * l0, p.wall_height + 0.1),
-                 view=Box(x0, -t, x_outlet, p.wall_height), probes=(monitor, gauges) + ((body_log,) if bodies else ()) + release,
+                 view=Box(x0, -t, x_outlet, p.wall_height),
+                 probes=(monitor, gauges, ApproachProfile(inflow)) + ((body_log,) if bodies else ()) + release,
                  capacity=capacity, solids=solids + (weir_box,), fluid_removed_at_start=removed)
 

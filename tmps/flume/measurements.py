@@ -97,7 +97,8 @@ class FlumeMeasurements:
         return eta
 
     def depth_at(self, eta, x_station):
-        level = regime.surface_at(0.5 * (self.edges[1:] + self.edges[:-1]), eta, x_station)
+        """The depth at the station: the mean surface over the profile bins within station_reach / 2."""
+        level = regime.surface_at(0.5 * (self.edges[1:] + self.edges[:-1]), eta, x_station, 0.5 * self.p.station_reach)
         return level - float(self.geometry.bed_at(self.p, x_station)) if math.isfinite(level) else 0.0
 
     def section_discharge(self, x, u, water, x_section):

@@ -9,10 +9,15 @@ The monitor runs through phases, once per target tailwater depth (``h_out``, the
 
 - ``spin-up``: the controller moves the crest until the station depth holds the target.
 - ``settling``: until the outflow over the weir, averaged over ``steady_window``, is within
-  ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in).
+  ``steady_tolerance`` of the discharge the inlet delivers (Physics.q_in: rows l0 v_in), and the
+  station depth holds the target (the controller's hold: its last two intervals within the tolerance;
+  at the latest ``control_max_time`` after the freeze).
 - ``averaging`` (the observation): profile, velocity field, discharges and tailwater depth are
   averaged over ``average_time``, and also over each regime.WINDOW of it, whose states give the
-  verdict over time. Then the next level starts, or the run ends.
+  verdict over time. Then the next level starts, or the run ends. The controller's hold keeps the
+  crest correcting slowly through settling and the observation (tailwater.py); each regime.WINDOW's
+  mean station depth is kept, and the summary gives the largest departure of those means from the
+  target (``largest_window_departure_m``).
 
 A run that ends before its steady state (a short ``t_end``, Ctrl-C) still writes its profile,
 velocity field and figure, averaged over its last ``average_time`` (kept as ROLLING_BLOCKS blocks),
@@ -67,7 +72,9 @@ class Level:
     # one being filled (a run's memory then does not grow with its observation)
     closed: Window = None
     states: list = field(default_factory=list)  # the verdicts of the closed pieces that count
+    depths: list = field(default_factory=list)  # the mean station depths of the closed pieces that count [m]
     current: Window = None
+    hold_moves: int = 0  # crest moves of the hold during the observation
 
     def pieces(self) -> list:
         return [w for w in (self.closed, self.current) if w is not None]
@@ -125,7 +132,13 @@ class FlumeMonitor(Probe):
             if self.controller.frozen:
                 self.phase, level.t_frozen, level.settled = "settling", t, self.controller.settled
                 self.next_steady_check = t + self.p.steady_window
-        elif self.phase == "settling":
+            return
+        if self.controller is not None:  # the hold: a slow correction after the freeze
+            crest = self.controller.hold(t, sample.station_depth)
+            if crest is not None:
+                self.weir.move(sim, crest)
+                level.hold_moves += self.phase == "averaging"
+        if self.phase == "settling":
             if t >= self.next_steady_check:
                 self.next_steady_check = t + 0.5 * self.p.steady_window
                 if self.steady(t):
@@ -152,6 +165,7 @@ class FlumeMonitor(Probe):
             return
         if self.counts(w):
             level.states.append(self.meter.regime_of(w, self.q_in)["verdict"])
+            level.depths.append(w.station_sum / w.samples)
         level.closed = w if level.closed is None else Window.joined([level.closed, w])
 
     def end_level(self, sim, t) -> None:
@@ -169,7 +183,9 @@ class FlumeMonitor(Probe):
         if not self.meter.outflow_log or t - self.level.t_frozen < window:
             return False
         q = self.meter.q_out_over(t - window, t)
-        return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance
+        held = (self.controller is None or self.controller.held()
+                or t - self.level.t_frozen >= self.p.control_max_time)
+        return abs(q / self.q_in - 1.0) <= self.p.steady_tolerance and held
 
     def add_to_recent(self, sample: Sample) -> None:
         """Keep the last average_time of the run as ROLLING_BLOCKS blocks (and the block being filled)."""
@@ -196,7 +212,11 @@ class FlumeMonitor(Probe):
         removed = w.removed1 - w.removed0
         t_avg = max(w.t1 - w.t0, 1e-12)
         crest = level.crest if level.crest is not None else self.weir.crest  # None: the level still runs
+        last = level.current
+        depths = level.depths + ([last.station_sum / last.samples] if last is not None and self.counts(last) else [])
+        departure = max(abs(d - level.target) for d in depths) if depths and level.target is not None else None
         return {"h_out_target_m": level.target, "h_out_m": w.station_sum / w.samples, "crest_m": crest,
+                "window_depths_m": depths, "largest_window_departure_m": departure, "hold_moves": level.hold_moves,
                 "t_start_s": level.t_start, "t_crest_frozen_s": level.t_frozen, "controller_settled": level.settled,
                 "t_steady_s": level.t_steady, "average_from_s": w.t0, "average_window_s": w.t1 - w.t0,
                 "q_out_over_q_in": removed * self.p.l0**2 / t_avg / self.q_in}
@@ -210,8 +230,8 @@ class FlumeMonitor(Probe):
         out_dir = Path(out_dir)
         p, meter, level = self.p, self.meter, self.level
         log = self.controller.log if self.controller is not None else []
-        write_csv(out_dir / "control.csv", ["t_s", "station_depth_m", "error_m", "crest_m", "target_m"],
-                  [(f"{a:.3f}", f"{b:.5f}", f"{c:.5f}", f"{d:.5f}", f"{e:.5f}") for a, b, c, d, e in log])
+        write_csv(out_dir / "control.csv", ["t_s", "station_depth_m", "error_m", "crest_m", "target_m", "mode"],
+                  [(f"{a:.3f}", f"{b:.5f}", f"{c:.5f}", f"{d:.5f}", f"{e:.5f}", mode) for a, b, c, d, e, mode in log])
         write_csv(out_dir / "discharge.csv",
                   ["t_s", "phase", "station_depth_m", "q_inlet_m2s", "q_below_step_m2s", "q_station_m2s", "crest_m"],
                   [(f"{r.t:.3f}", r.phase, f"{r.station_depth:.5f}", f"{r.q_inlet:.5f}", f"{r.q_below_step:.5f}",

@@ -170,9 +170,9 @@ def verdict_over_windows(states, averaged: dict = None) -> dict:
                            f"mixed"}
 
 
-def surface_at(x, eta, x_station) -> float:
-    """The surface elevation at x_station: the mean over the profile bins within BIN of it (NaN: dry)."""
-    return _mean_finite(eta[np.abs(np.asarray(x) - x_station) <= BIN])
+def surface_at(x, eta, x_station, half_width=BIN) -> float:
+    """The surface elevation at x_station: the mean over the profile bins within half_width of it (NaN: dry)."""
+    return _mean_finite(eta[np.abs(np.asarray(x) - x_station) <= half_width + 1e-9])
 
 
 def surface_crests(x, eta, p, prominence=CREST_PROMINENCE):

@@ -11,6 +11,18 @@ by ``control_gain`` e. It freezes once the error has stayed within ``control_tol
 intervals, or has alternated in sign for three within HUNTING_BAND tolerances (the crest is right
 to within the waves' scatter), or ``control_max_time`` after the target was set. A new target (``retarget``, as a regime map steps its levels) starts it again from
 the weir equation's crest for that target.
+
+After the freeze the crest is held, not fixed (``hold``): every ``hold_interval`` the mean
+station depth over the whole interval is compared with the target, and where it has left the
+target by more than half the tolerance the crest moves by ``hold_gain`` times the error, an
+integral correction (the pool answers a move of the crest within about a second: a millimetre of
+it over the 1.4 m pool is filled by the change of the weir's outflow, 1.5 q / H per metre of head,
+in L H / (1.5 q) = 0.8 s). The hold's interval is longer than that response (2 s) and its gain
+below one (0.5), so that it does not chase its own last move: at l0 = 10 mm a gain of 1 every
+1 s rocked the pool with a period of about 5 s and 1.7 mm. The observation begins only once two
+intervals after the freeze have held the target within the tolerance. The pool keeps adjusting after the freeze (at
+l0 = 10 mm it sank 2-3 mm below the target within 2 s), so without it a level is observed at a
+depth other than the one asked for. ``hold_gain = 0`` fixes the crest at the freeze.
 """
 from dataclasses import replace
 import math
@@ -46,7 +58,7 @@ class TailwaterController:
     def __init__(self, p, crest: float, target: float):
         self.p = p
         self.crest = crest
-        self.log = []  # (t, mean depth, error, crest, target)
+        self.log = []  # (t, mean depth, error, crest, target, mode): mode "control" before the freeze, "hold" after
         self.start(target, 0.0)
 
     def start(self, target: float, t: float) -> None:
@@ -56,6 +68,7 @@ class TailwaterController:
         self.errors = []  # of this target's intervals
         self.depths = []  # (t, depth) in the current control interval
         self.frozen, self.settled, self.t_frozen = False, None, None
+        self.hold_errors = []  # of the intervals after the freeze
 
     def retarget(self, target: float, t: float) -> float:
         """A new target from time t: the crest jumps to the weir equation's for it; returns it."""
@@ -84,7 +97,7 @@ class TailwaterController:
         self.next_control = t + p.control_interval
         self.within = self.within + 1 if abs(error) <= p.control_tolerance else 0
         self.errors.append(error)
-        self.log.append((t, mean, error, self.crest, self.target))
+        self.log.append((t, mean, error, self.crest, self.target, "control"))
         last = self.errors[-3:]
         hunting = (p.controller == "pi" and len(last) == 3 and all(abs(e) <= HUNTING_BAND * p.control_tolerance for e in last)
                    and last[0] * last[1] < 0 and last[1] * last[2] < 0)
@@ -105,6 +118,35 @@ class TailwaterController:
             return None
         self.crest = crest
         return crest
+
+
+    def hold(self, t: float, depth: float):
+        """After the freeze, one station depth sample at time t. Returns the new crest when the
+        slow correction moves it, else None."""
+        p = self.p
+        if not self.frozen or p.hold_gain == 0:
+            return None
+        self.depths.append((t, depth))
+        if t < self.next_control:
+            return None
+        mean = float(np.mean([b for _, b in self.depths]))
+        error = self.target - mean
+        self.depths, self.next_control = [], t + p.hold_interval
+        self.hold_errors.append(error)
+        self.log.append((t, mean, error, self.crest, self.target, "hold"))
+        if abs(error) <= 0.5 * p.control_tolerance:
+            return None
+        crest = self.clamp(self.crest + p.hold_gain * error)
+        if crest == self.crest:
+            return None
+        self.crest = crest
+        return crest
+
+    def held(self) -> bool:
+        """Whether the depth holds the target after the freeze: the last two intervals' means within
+        the tolerance (as the freeze asks), or no hold (hold_gain 0)."""
+        last = self.hold_errors[-2:]
+        return self.p.hold_gain == 0 or (len(last) == 2 and all(abs(e) <= self.p.control_tolerance for e in last))
 
 
 class WeirPlate:

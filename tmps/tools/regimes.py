@@ -85,6 +85,8 @@ def rows_of(name: str, run_dir: Path) -> list:
                      **{f"fraction_{s.replace(' ', '_')}": r.get("window_fractions", {}).get(s, 0.0)
                         for s in regime.STATES},
                      **{key: r.get(key) for key in LAYER_KEYS},
+                     "largest_window_departure_m": lv.get("largest_window_departure_m"), "hold_moves": lv.get("hold_moves"),
+                     "inflow_profile": params.get("inflow_profile", "uniform"),
                      "crest_m": lv["crest_m"], "t_start_s": lv["t_start_s"], "t_crest_frozen_s": lv["t_crest_frozen_s"],
                      "observed_from_s": lv["average_from_s"], "l0_m": params["l0"], "v_in_m_per_s": params["v_in"],
                      "q_in_m2s": probes["q_in_m2s"]})

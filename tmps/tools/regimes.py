@@ -52,7 +52,8 @@ def levels_between(lo: float, hi: float, step: float) -> list:
 
 def branch_points(levels, observe) -> dict:
     """The two continuous runs: rising from the lowest level, falling from the highest."""
-    t_end = len(levels) * (30.0 + 5.0 + observe)  # control_max_time at most, the steady check, the observation
+    # at most: control_max_time to the freeze, as long again for the hold to hold, the steady check, the observation
+    t_end = len(levels) * (2 * 30.0 + 5.0 + observe)
     points = {}
     for name, order in (("rising", levels), ("falling", levels[::-1])):
         points[name] = {"h_out": str(order[0]), "h_out_levels": ",".join(str(v) for v in order[1:]),

@@ -1,6 +1,6 @@
 """The approach flow as it arrives: ``ApproachProfile`` measures the velocity profile u(y) of the
-water at the inlet section and at the step edge, averaged over the run from ``average_from`` on,
-and sets it beside the profile the inlet prescribes (tmps.effects.inflow).
+water at the inlet section, halfway to the step and at the step edge, averaged over the run from
+``average_from`` on, and sets it beside the profile the inlet prescribes (tmps.effects.inflow).
 
 A section is a slab 3 l0 wide (as the flume's section discharges); its water particles are binned
 by height above the upstream bed in layers of one l0, the inlet's rows. A layer's mean u counts
@@ -18,7 +18,7 @@ from tmps.kinds import Kind
 from tmps.output.files import save_figure, write_csv
 from tmps.probes import Probe
 
-SECTIONS = ("inlet", "step_edge")
+SECTIONS = ("inlet", "mid_reach", "step_edge")
 EXTRA_LAYERS = 4  # layers above the inlet's rows, for a surface that rises
 
 
@@ -29,7 +29,8 @@ class ApproachProfile(Probe):
         self.inflow, self.l0 = inflow, inflow.l0
         self.average_from = average_from
         self.prescribed = inflow.row_velocities
-        self.x = {"inlet": inflow.x_end + 1.5 * self.l0, "step_edge": -1.5 * self.l0}  # slab centres [m]
+        self.x = {"inlet": inflow.x_end + 1.5 * self.l0, "mid_reach": 0.5 * inflow.x_end,
+                  "step_edge": -1.5 * self.l0}  # slab centres [m]
         n = inflow.rows + EXTRA_LAYERS
         self.u_sum = {name: np.zeros(n) for name in SECTIONS}
         self.hits = {name: np.zeros(n) for name in SECTIONS}
@@ -74,9 +75,9 @@ class ApproachProfile(Probe):
         prescribed = np.concatenate([self.prescribed, np.full(n - rows, np.nan)])
         measured = {name: self.measured(name) for name in SECTIONS}
         write_csv(out_dir / "approach_profile.csv",
-                  ["height_above_upstream_bed_m", "u_prescribed_m_per_s", "u_inlet_m_per_s", "u_step_edge_m_per_s"],
-                  [[f"{h:.5f}"] + ["" if not np.isfinite(v) else f"{v:.5f}" for v in (a, b, c)]
-                   for h, a, b, c in zip(heights, prescribed, measured["inlet"], measured["step_edge"])])
+                  ["height_above_upstream_bed_m", "u_prescribed_m_per_s"] + [f"u_{name}_m_per_s" for name in SECTIONS],
+                  [[f"{h:.5f}"] + ["" if not np.isfinite(v) else f"{v:.5f}" for v in values]
+                   for h, *values in zip(heights, prescribed, *(measured[name] for name in SECTIONS))])
         inlet = measured["inlet"][:rows]
         departure = np.abs(inlet - self.prescribed) / self.prescribed
         out = {"approach_profile": self.inflow.profile, "approach_samples": self.samples,
@@ -96,7 +97,7 @@ class ApproachProfile(Probe):
 
         fig, ax = plt.subplots(figsize=(5, 4.5), constrained_layout=True)
         ax.plot(prescribed, 100 * heights, "k-", lw=2, label=f"prescribed ({self.inflow.profile})")
-        for name, style in zip(SECTIONS, ("o", "s")):
+        for name, style in zip(SECTIONS, ("o", "^", "s")):
             ax.plot(measured[name], 100 * heights, style + "--", ms=4,
                     label=f"measured at {name.replace('_', ' ')} (x = {100 * self.x[name]:.1f} cm)")
         ax.set_xlabel("u [m/s]")

@@ -63,7 +63,7 @@ def row_of(name: str, point: dict, folder: Path) -> dict:
            **{k: r.get(k) for k in (regime.NEAR_BED_U_KEY, regime.UPPER_U_KEY, regime.MIN_BED_U_KEY,
                                      "surface_crest_count", "froude_at_station")},
            "inlet_largest_departure": probes.get("approach_inlet_largest_departure")}
-    for section in ("prescribed", "inlet", "step_edge"):
+    for section in ("prescribed", "inlet", "mid_reach", "step_edge"):
         low, high = thirds.get(section) or (None, None)
         out[f"{section}_lower_third_u_m_per_s"], out[f"{section}_upper_third_u_m_per_s"] = low, high
     return out

@@ -8,6 +8,7 @@ import pytest
 
 from tmps.effects import Inflow
 from tmps.effects.inflow import KARMAN
+from tmps.kinds import Kind
 from tmps.scene import load_scene
 from tmps.solver import Solver
 
@@ -45,15 +46,16 @@ def test_the_log_law_has_the_friction_velocity_of_its_discharge():
 
 @pytest.mark.parametrize("profile", ["power", "log"])
 def test_each_row_enters_each_time_it_has_moved_l0(profile):
-    """One simulated second of the coarse flume: every row has appended floor(u_j t / l0)
-    particles, so the volume delivered is l0^2 times their sum, q t to within a particle per row,
-    and the ledger balances."""
+    """Half a simulated second of the coarse flume: every row has appended floor(u_j t / l0)
+    particles, so the volume delivered is l0^2 times their sum, q t to within a particle per row;
+    each row's particles in the zone are l0 apart and move at its speed; the ledger balances."""
     scene = load_scene(SCENES / "plunging.py", ["l0=0.01", f"inflow_profile={profile}"])
     solver = Solver(scene)
     inflow = scene.effect(Inflow)
     speeds = inflow.row_velocities
     assert len(set(np.round(speeds, 9))) == inflow.rows  # every row at its own speed
-    for step in range(1, 10001):
+    heights = inflow.bed + inflow.row_heights
+    for step in range(1, 5001):
         solver.step()
         if step % 1000 == 0:
             t, columns = solver.time, solver.runtime("inflow").columns
@@ -61,6 +63,17 @@ def test_each_row_enters_each_time_it_has_moved_l0(profile):
             volume = columns.sum() * inflow.l0**2
             assert abs(volume - inflow.discharge * t) <= inflow.rows * inflow.l0**2
             assert solver.ledger()["balanced"]
+            # in the zone each row is a file of particles l0 apart at its own speed, the newest
+            # between x_start + l0 / 2 and x_start + 3 l0 / 2
+            snap = solver.state.snapshot()
+            zone = snap["kind"] == Kind.INFLOW
+            for j, (y, u) in enumerate(zip(heights, speeds)):
+                mine = zone & (np.abs(snap["x"][:, 1] - y) < 1e-4)
+                x = np.sort(snap["x"][mine, 0].astype(float))
+                assert len(x) >= inflow.columns - 1, (j, x)
+                np.testing.assert_allclose(np.diff(x), inflow.l0, atol=1e-5)
+                assert inflow.x_start + 0.5 * inflow.l0 - 1e-5 <= x[0] < inflow.x_start + 1.5 * inflow.l0 + 1e-5
+                np.testing.assert_allclose(snap["v"][mine, 0], u, rtol=1e-6)
     snap = solver.state.snapshot()
     assert np.isfinite(snap["x"]).all() and np.isfinite(snap["v"]).all()
 

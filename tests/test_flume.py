@@ -100,8 +100,8 @@ BAD_FLUME = [
     (["--set", "h_weir=none", "--set", "h_out=none"], "give a weir crest height"),
     (["--set", "h_out_levels=0.12,0.5"], "h_out_levels = 0.5"),
     (["--set", "inflow_profile=parabolic"], "inflow_profile = 'parabolic': choose one of uniform, power, log"),
-    (["--set", "profile_exponent=0"], "profile_exponent = 0"),
-    (["--set", "bed_roughness=0.2"], "bed_roughness = 0.2"),
+    (["--set", "inflow_profile=power", "--set", "profile_exponent=0"], "profile_exponent = 0"),
+    (["--set", "inflow_profile=log", "--set", "bed_roughness=0.2"], "bed_roughness = 0.2"),
     (["--set", "hold_gain=-1"], "hold_gain = -1"),
     (["--set", "station_reach=0.001"], "station_reach = 0.001"),
     (["--set", "h_out_levels=0.12,deep"], "comma-separated finite numbers"),
@@ -176,7 +176,7 @@ def test_the_tailwater_controller_settles_at_each_level_and_holds_it_while_obser
         assert np.abs(before["station_depth_m"][1:] - target).max() <= 0.007  # no swing of a centimetre
         assert len(held) >= 3 and held["t_s"].min() > level["t_crest_frozen_s"]
         # the observation began once two of the hold's intervals were within the tolerance
-        ahead = held[held["t_s"] <= level["t_steady_s"]]
+        ahead = held[held["t_s"] <= level["t_steady_s"] + 5e-4]  # control.csv's times have 3 decimals
         assert len(ahead) >= 2 and np.all(np.abs(ahead["error_m"][-2:]) <= 0.001)
         assert level["regime"]["windows"] == 4 and level["regime"]["verdict"] in regime.VERDICTS
     rows = np.genfromtxt(tmp_path / "levels.csv", delimiter=",", names=True, dtype=None, encoding=None)

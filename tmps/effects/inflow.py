@@ -56,9 +56,11 @@ class Inflow(Effect):
         require(self.depth >= self.l0, "h_in", self.depth, f"inflow depth must be at least l0 = {self.l0} m")
         require(self.columns >= 3, "inflow columns", self.columns, "must be >= 3 (the zone must be wider than r_e)")
         require(self.profile in PROFILES, "inflow_profile", self.profile, f"choose one of {', '.join(PROFILES)}")
-        require(0 < self.exponent <= 1, "profile_exponent", self.exponent, "the power law's exponent must be in (0, 1]")
-        require(0 < self.roughness < 30 * 0.5 * self.l0, "bed_roughness", self.roughness,
-                f"the log law's roughness must be in (0, 15 l0 = {15 * self.l0:.4g}) m, so that u > 0 in the lowest row")
+        if self.profile == "power":
+            require(0 < self.exponent <= 1, "profile_exponent", self.exponent, "the power law's exponent must be in (0, 1]")
+        if self.profile == "log":
+            require(0 < self.roughness < 30 * 0.5 * self.l0, "bed_roughness", self.roughness,
+                    f"the log law's roughness must be in (0, 15 l0 = {15 * self.l0:.4g}) m, so that u > 0 in the lowest row")
 
     @property
     def x_start(self) -> float:

@@ -103,6 +103,7 @@ class TailwaterController:
                    and last[0] * last[1] < 0 and last[1] * last[2] < 0)
         if self.within >= 2 or hunting or t >= self.t_start + p.control_max_time:
             self.frozen, self.t_frozen, self.settled = True, t, self.within >= 2 or hunting
+            self.next_control = t + p.hold_interval  # the hold's first interval
             return None
         if p.controller == "pi" and abs(error) <= p.control_tolerance:
             self.last_error = error

@@ -97,7 +97,7 @@ def markdown(rows: list, depth: float) -> str:
         departures = [r["largest_window_departure_m"] for r in mine if r["largest_window_departure_m"] is not None]
         lines.append(f"| {profile} | {len(mine)} | {sum(r['verdict'] == 'undular jump' for r in mine)} | "
                      f"{np.mean(fractions):.2f} ({min(fractions):.2f}-{max(fractions):.2f}) | "
-                     f"{1000 * max(departures):.2f} |" if mine else f"| {profile} | 0 | | | |")
+                     f"{_num(max(departures) if departures else None, 1000)} |" if mine else f"| {profile} | 0 | | | |")
     return "\n".join(lines) + "\n"
 
 

@@ -151,7 +151,7 @@ def figure(path: Path, rows: list, points: dict, out: Path) -> None:
     right.axvline(10.92, color="k", ls="--", lw=1)
     right.set_xlabel("tailwater depth at the station, mean over the observation [cm]")
     right.set_title("Verdict of each run (number: its fraction of undular windows); dashed: the experiment", fontsize=9)
-    right.legend(fontsize=7, loc="center left")
+    right.legend(fontsize=7, loc="center")
     save_figure(fig, path)
 
 

@@ -21,7 +21,6 @@ mean exactly ``velocity``, so that every profile delivers the discharge rows l0 
 then the friction velocity of that discharge over that roughness.
 """
 from dataclasses import dataclass
-import math
 
 import numpy as np
 import taichi as ti
@@ -105,7 +104,6 @@ class InflowRuntime(EffectRuntime):
         self.x_inlet, self.x_start = float(record.x_end), float(record.x_start)
         self.y_zone = (float(record.bed), float(record.bed + (record.rows + 1) * record.l0))
         self.speeds = record.row_velocities  # each row's velocity [m/s]
-        self.uniform = record.profile == "uniform"
         self.columns = np.zeros(record.rows, np.int64)  # particles each row has appended so far
 
     @ti.func
@@ -121,11 +119,7 @@ class InflowRuntime(EffectRuntime):
 
     def _due(self) -> tuple:
         """(particles each row has moved at the end of this step, the distance each has moved) [-, m]."""
-        t = self.solver.time_after_step()
-        if self.uniform:  # one distance for all rows, as a plug
-            travelled = self.record.velocity * t
-            return np.full(self.record.rows, math.floor(travelled / self.record.l0 + 1e-9)), np.full(self.record.rows, travelled)
-        travelled = self.speeds * t
+        travelled = self.speeds * self.solver.time_after_step()
         return np.floor(travelled / self.record.l0 + 1e-9).astype(np.int64), travelled
 
     def after_predict_due(self) -> bool:
@@ -155,7 +149,7 @@ class InflowRuntime(EffectRuntime):
     def figures(self) -> dict:
         out = {"inflow_columns": int(self.columns.min()), "inflow_discharge_m2s": self.record.discharge,
                "inflow_profile": self.record.profile}
-        if not self.uniform:
+        if self.record.profile != "uniform":
             out["inflow_row_velocities_m_per_s"] = [float(u) for u in self.speeds]
             if self.record.profile == "log":
                 out["inflow_friction_velocity_m_per_s"] = self.record.friction_velocity

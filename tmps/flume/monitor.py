@@ -158,6 +158,10 @@ class FlumeMonitor(Probe):
         """Whether a piece of the observation gets a verdict: it covers at least half a regime.WINDOW."""
         return bool(w.samples) and w.t1 - w.t0 >= 0.5 * regime.WINDOW - 1.5 * self.interval
 
+    def last_counted(self, level: Level):
+        """The piece of the observation being filled, where it counts; else None."""
+        return level.current if level.current is not None and self.counts(level.current) else None
+
     def close_piece(self, level: Level) -> None:
         """The piece being filled is done: its verdict kept, its sums added to the closed ones'."""
         w, level.current = level.current, None
@@ -202,9 +206,8 @@ class FlumeMonitor(Probe):
         """The regime of a level's observation ``whole``: its time-averaged field, and the verdict
         over its short windows (the last one counts when it covers at least half a regime.WINDOW)."""
         averaged = self.meter.regime_of(whole, self.q_in)
-        last = level.current
-        states = level.states + ([self.meter.regime_of(last, self.q_in)["verdict"]]
-                                 if last is not None and self.counts(last) else [])
+        last = self.last_counted(level)
+        states = level.states + ([self.meter.regime_of(last, self.q_in)["verdict"]] if last is not None else [])
         over_time = regime.verdict_over_windows(states, averaged)
         return {**averaged, "averaged_verdict": averaged["verdict"], **over_time}
 
@@ -212,8 +215,8 @@ class FlumeMonitor(Probe):
         removed = w.removed1 - w.removed0
         t_avg = max(w.t1 - w.t0, 1e-12)
         crest = level.crest if level.crest is not None else self.weir.crest  # None: the level still runs
-        last = level.current
-        depths = level.depths + ([last.station_sum / last.samples] if last is not None and self.counts(last) else [])
+        last = self.last_counted(level)
+        depths = level.depths + ([last.station_sum / last.samples] if last is not None else [])
         departure = max(abs(d - level.target) for d in depths) if depths and level.target is not None else None
         return {"h_out_target_m": level.target, "h_out_m": w.station_sum / w.samples, "crest_m": crest,
                 "window_depths_m": depths, "largest_window_departure_m": departure, "hold_moves": level.hold_moves,

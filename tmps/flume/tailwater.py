@@ -83,21 +83,14 @@ class TailwaterController:
         """One station depth sample at time t. Returns the new crest when the weir should move, else None."""
         if self.frozen:
             return None
-        self.depths.append((t, depth))
-        if t < self.next_control:
-            return None
         p = self.p
-        times = np.array([a for a, _ in self.depths])
-        depths = np.array([b for _, b in self.depths])
-        if p.controller == "pi":  # the second half of the interval: after the pool answered the last move
-            depths = depths[times >= t - 0.5 * p.control_interval]
-        mean = float(np.mean(depths))
-        error = self.target - mean
-        self.depths = []
-        self.next_control = t + p.control_interval
+        # "pi": the second half of the interval, after the pool answered the last move
+        error = self._interval_error(t, depth, p.control_interval, "control",
+                                     t - 0.5 * p.control_interval if p.controller == "pi" else None)
+        if error is None:
+            return None
         self.within = self.within + 1 if abs(error) <= p.control_tolerance else 0
         self.errors.append(error)
-        self.log.append((t, mean, error, self.crest, self.target, "control"))
         last = self.errors[-3:]
         hunting = (p.controller == "pi" and len(last) == 3 and all(abs(e) <= HUNTING_BAND * p.control_tolerance for e in last)
                    and last[0] * last[1] < 0 and last[1] * last[2] < 0)
@@ -120,6 +113,22 @@ class TailwaterController:
         self.crest = crest
         return crest
 
+    def _interval_error(self, t: float, depth: float, period: float, mode: str, since: float = None):
+        """One sample into the current interval. At its end (``next_control``): the target less the
+        mean depth of its samples (those from ``since`` on, if given), logged as ``mode``, and the
+        next interval begins, ``period`` long; before it, None."""
+        self.depths.append((t, depth))
+        if t < self.next_control:
+            return None
+        times = np.array([a for a, _ in self.depths])
+        depths = np.array([b for _, b in self.depths])
+        if since is not None:
+            depths = depths[times >= since]
+        mean = float(np.mean(depths))
+        error = self.target - mean
+        self.depths, self.next_control = [], t + period
+        self.log.append((t, mean, error, self.crest, self.target, mode))
+        return error
 
     def hold(self, t: float, depth: float):
         """After the freeze, one station depth sample at time t. Returns the new crest when the
@@ -127,14 +136,10 @@ class TailwaterController:
         p = self.p
         if not self.frozen or p.hold_gain == 0:
             return None
-        self.depths.append((t, depth))
-        if t < self.next_control:
+        error = self._interval_error(t, depth, p.hold_interval, "hold")
+        if error is None:
             return None
-        mean = float(np.mean([b for _, b in self.depths]))
-        error = self.target - mean
-        self.depths, self.next_control = [], t + p.hold_interval
         self.hold_errors.append(error)
-        self.log.append((t, mean, error, self.crest, self.target, "hold"))
         if abs(error) <= 0.5 * p.control_tolerance:
             return None
         crest = self.clamp(self.crest + p.hold_gain * error)

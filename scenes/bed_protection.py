@@ -3,22 +3,37 @@ whether the flow moves them.
 
 The flume of scenes/plunging.py (a 10 cm step, 400 cm^2/s, the tailwater set by the weir) with
 square blocks laid edge to edge on the bed from ``apron_start`` to ``apron_end``. The blocks are
-rigid bodies (tmps/effects/bodies.py): held in place while the tailwater is set and the flow
-settles, then free for the observation (``average_time``), in which the water's pressure and
-shear move them against their weight and the bed's friction (``body_friction``). The summary's
-``bodies`` section says whether the apron held, which block moved first and when; bodies.csv has
-each block's pose and forces, bodies.png their displacements, figure.png their start and end.
+rigid bodies (tmps/effects/bodies.py): held in place while the flow settles, then free, and the
+water's pressure and shear move them against their weight and the bed's friction
+(``body_friction``). The summary's ``bodies`` section says whether the apron held, which block
+moved first and when; bodies.csv has each block's pose and forces, bodies.png their
+displacements, figure.png their start and end.
 
 Defaults: 3 cm blocks of 2,300 kg/m^3 (concrete) from x = 5 to 50 cm below the step, the tailwater
 at the plunging case's 10.92 cm; ``--set h_out=0.15`` for the undular jump.
+
+The tailwater: by default (``tailwater_set_by=fixed_bed_crest``) the weir's crest is fixed from
+the start at the crest that gives h_out over the fixed bed (tmps/data/fixed_bed_crests.csv,
+measured for 10.92-18 cm at l0 = 5 mm, interpolated between; at 2.5 mm the 10.92 cm crest drains
+the pool); the blocks are held until ``release_at`` (10 s:
+the flow has long settled) and observed until ``t_end`` (13 s). With
+``tailwater_set_by=controller`` the controller sets the crest with the apron in place and the
+blocks are freed when the observation (``average_time``) begins; give it ``t_end=60``. The same
+holds over a weir fixed by ``h_out=none`` and ``h_weir``. With the apron on the bed the station
+depth swings by about 1 cm, so the controller may not settle; the blocks then stay held, and the
+verdict says so.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import typing
 
 from tmps.effects.bodies import Body
 from tmps.errors import require
 from tmps.flume import FlumeParams, build_flume
+from tmps.flume.tailwater import fixed_bed_crest
+
+SET_BY = ("fixed_bed_crest", "controller")
+FIXED_RELEASE = 10.0  # with the fixed-bed crest, the blocks are held until then by default [s]
 
 
 @dataclass(frozen=True)
@@ -28,10 +43,18 @@ class Params(FlumeParams):
     block_density: float = 2300.0  # [kg/m^3]
     apron_start: float = 0.05  # upstream edge of the first block, from the step face [m]
     apron_end: float = 0.50  # downstream edge of the apron [m]
-    release_at: typing.Optional[float] = None  # the blocks are held until then [s]; none: until the observation begins
+    tailwater_set_by: str = "fixed_bed_crest"  # fixed_bed_crest: h_out's crest over the fixed bed, fixed; controller
+    release_at: typing.Optional[float] = None  # the blocks are held until then [s]; none: 10 s with the fixed-bed
+    # crest, the start of the observation with the controller
+    t_end: float = 13.0  # [s]; with the controller give it 60
 
     def __post_init__(self):
         super().__post_init__()
+        require(self.tailwater_set_by in SET_BY, "tailwater_set_by", self.tailwater_set_by, f"one of {', '.join(SET_BY)}")
+        if self.fixed_bed_crest:
+            require(self.h_weir is None, "h_weir", self.h_weir,
+                    "with h_out and the fixed-bed crest the crest comes from h_out: give one of them")
+            fixed_bed_crest(self.h_out)  # refused here if outside the measured tailwaters
         require(math.isfinite(self.block_size) and self.block_size >= 2 * self.l0, "block_size", self.block_size,
                 f"must be at least 2 l0 = {2 * self.l0:g} m")
         require(abs(self.block_size / self.l0 - round(self.block_size / self.l0)) < 1e-6, "block_size",
@@ -55,5 +78,26 @@ class Params(FlumeParams):
                      0.5 * self.block_size, width=self.block_size, height=self.block_size) for k in range(count)]
 
 
+    @property
+    def fixed_bed_crest(self) -> bool:
+        """True if the crest comes from h_out over the fixed bed (not from the controller, nor given as h_weir)."""
+        return self.tailwater_set_by == "fixed_bed_crest" and self.h_out is not None
+
+    def flume(self) -> "Params":
+        """The flume as it runs: with the fixed-bed crest, h_out becomes that crest, fixed, the blocks
+        are released at release_at (default 10 s), and the observation runs to t_end."""
+        if not self.fixed_bed_crest:
+            return self
+        release = FIXED_RELEASE if self.release_at is None else self.release_at
+        if release >= self.t_end:  # a run shorter than the hold: the blocks stay held, the verdict says so
+            release = None
+        return replace(self, h_out=None, h_weir=fixed_bed_crest(self.h_out), release_at=release,
+                       average_time=max(self.average_time, self.t_end))
+
+
 def build(p: Params):
-    return build_flume(p, "bed_protection", bodies=p.blocks(), release_at=p.release_at)
+    run = p.flume()
+    release = run.release_at
+    if p.fixed_bed_crest and release is None:  # the run ends before the hold does: the blocks stay held
+        release = math.inf
+    return build_flume(run, "bed_protection", bodies=run.blocks(), release_at=release)

@@ -112,7 +112,8 @@ def test_the_draft_holds_at_half_the_spacing(tmp_path, density):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="the box hovers: after its plunge a 1,200 kg/m^3 box sinks at about 1 cm/s with "
-                   "the water's force at 1.01-1.02 of its weight (l0 = 5 and 2.5 mm alike); see docs/bodies.md")
+                   "the water's force at 1.01-1.02 of its weight (l0 = 5 and 2.5 mm alike): the water at rest, its "
+                   "particles ordered, holds 100-250 Pa at 8 cm depth like a weak solid; see docs/bodies.md")
 def test_a_box_heavier_than_water_sinks_and_rests_on_the_floor(tmp_path):
     result = run_box(tmp_path, 1200.0, 0.005, t_end=1.0)
     body, late, y, _ = late_means(result, 0.8)
@@ -287,12 +288,43 @@ def test_a_heavy_disc_dropped_into_a_tank_keeps_the_ledger_and_no_water_enters_i
 @pytest.mark.parametrize("assignment, named", [
     ("block_size=0.005", "block_size"), ("block_size=0.033", "block_size"), ("block_density=0", "block_density"),
     ("block_density=-5", "block_density"), ("apron_end=1.2", "apron_end"), ("apron_start=-0.1", "apron_start"),
-    ("apron_end=0.06", "apron_end"), ("body_friction=-1", "body_friction"), ("release_at=-1", "release_at")])
+    ("apron_end=0.06", "apron_end"), ("body_friction=-1", "body_friction"), ("release_at=-1", "release_at"),
+    ("h_out=0.2", "h_out"), ("h_out=0.1", "h_out"), ("h_weir=0.04", "h_weir"),
+    ("tailwater_set_by=pump", "tailwater_set_by")])
 def test_bad_apron_parameters_are_refused_naming_the_parameter(assignment, named):
     from tmps.scene import load_scene
 
     with pytest.raises(InputError, match=named):
         load_scene(SCENES / "bed_protection.py", [assignment])
+
+
+def test_the_apron_s_crest_is_the_fixed_bed_crest_of_its_tailwater():
+    """By default the weir is fixed at the crest that gave h_out over the fixed bed (the packaged
+    table from the regime map), the blocks are freed at 10 s and observed to 13 s; between two
+    measured tailwaters the crest is interpolated; with the controller h_out stays its target."""
+    from tmps.flume.tailwater import fixed_bed_crests
+    from tmps.scene import load_scene
+
+    table = {round(t, 4): c for t, c in fixed_bed_crests()}
+    assert table[0.1092] == pytest.approx(0.037804) and table[0.15] == pytest.approx(0.073813)
+    p = load_scene(SCENES / "bed_protection.py", []).params
+    assert (p.h_out, p.h_weir, p.release_at, p.t_end) == (None, pytest.approx(0.037804), 10.0, 13.0)
+    assert p.average_time >= p.t_end  # the observation is the release to the end, not the flume's averaging
+    between = load_scene(SCENES / "bed_protection.py", ["h_out=0.125"]).params.h_weir
+    assert between == pytest.approx(0.5 * (table[0.12] + table[0.13]))
+    controlled = load_scene(SCENES / "bed_protection.py", ["tailwater_set_by=controller", "t_end=60"]).params
+    assert (controlled.h_out, controlled.h_weir, controlled.release_at) == (0.1092, None, None)
+
+
+def test_blocks_never_released_are_not_judged(tmp_path):
+    """If the observation never began (a flow that did not settle before t_end), the blocks were
+    held throughout, and the verdict says so instead of "apron held"."""
+    from tmps.effects.bodies import NOT_OBSERVED, verdict
+
+    assert verdict(0, 15, released=False) == NOT_OBSERVED and verdict(0, 15) == "apron held"
+    scene = tmps.load(SCENES / "bed_protection.py", l0=0.01, h_out=None, h_weir=0.05, t_end=0.2, apron_end=0.14)
+    bodies = tmps.run(scene, out=tmp_path).summary["probes"]["bodies"]
+    assert bodies["released_at_s"] is None and bodies["verdict"] == NOT_OBSERVED and bodies["moved"] == 0
 
 
 def test_a_bad_apron_parameter_stops_the_command_line_before_anything_runs(tmp_path):

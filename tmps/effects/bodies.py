@@ -837,9 +837,14 @@ class RigidBodiesRuntime(EffectRuntime):
                 "bodies_final_x_m": s["x"].tolist(), "bodies_final_theta_rad": s["theta"].tolist()}
 
 
-def verdict(moved: int, count: int) -> str:
+NOT_OBSERVED = "not observed: the blocks were held to the end"
+
+
+def verdict(moved: int, count: int, released: bool = True) -> str:
     """The apron's verdict: "apron held" if no block moved, "apron failed" if half of them or more
-    moved, else "N of M blocks moved"."""
+    moved, else "N of M blocks moved"; NOT_OBSERVED if the blocks were never released."""
+    if not released:
+        return NOT_OBSERVED
     if moved == 0:
         return "apron held"
     if 2 * moved >= count:
@@ -958,7 +963,7 @@ class BodyLog(Probe):
         self.figure(out_dir / "bodies.png", rows)
         first = [b for b in per_body if b["t_first_motion_s"] is not None]
         first = min(first, key=lambda b: b["t_first_motion_s"]) if first else None
-        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": verdict(moved, len(per_body)),
+        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": verdict(moved, len(per_body), released is not None),
                            "released_at_s": released, "observed_s": float(rows[-1, 0] - released) if released is not None else 0.0,
                            "first_to_move": first["id"] if first else None,
                            "t_first_motion_s": first["t_first_motion_s"] if first else None,

@@ -25,9 +25,12 @@ l0 = 10 mm it sank 2-3 mm below the target within 2 s), so without it a level is
 depth other than the one asked for. ``hold_gain = 0`` fixes the crest at the freeze.
 """
 from dataclasses import replace
+from importlib.resources import files
 import math
 
 import numpy as np
+
+from tmps.errors import require
 
 # Rehbock's form of the sharp-crested weir, q = Cd (2/3) sqrt(2 g) H^1.5 with Cd = A + B H / P (P the
 # crest height), its constant A measured in tmps's own flume (l0 = 5 mm): crests 3.66, 4.08, 6.51
@@ -50,6 +53,29 @@ def crest_for(p, target: float) -> float:
     the weir equation, with "integral" from the broad-crested weir (head 1.5 y_c over the crest)."""
     head = weir_head(p.q_in, target, p.g) if p.controller == "pi" else 1.5 * p.critical_depth()
     return max(p.l0, target - head)
+
+
+FIXED_BED_CRESTS = "fixed_bed_crests.csv"  # in tmps/data: the crest of each tailwater over the fixed bed at l0 = 5 mm
+
+
+def fixed_bed_crests() -> np.ndarray:
+    """(target [m], crest [m]) rows: the crests the controller found for the fixed-bed flume's
+    tailwaters (tmps/data/fixed_bed_crests.csv, with its source in its header)."""
+    text = files("tmps").joinpath("data", FIXED_BED_CRESTS).read_text(encoding="utf-8")
+    lines = [line for line in text.splitlines() if line and not line.startswith("#")]
+    rows = np.genfromtxt(lines, delimiter=",", names=True)
+    return np.stack([rows["target_m"], rows["crest_m"]], axis=1)
+
+
+def fixed_bed_crest(target: float) -> float:
+    """The crest for ``target`` over the fixed bed, interpolated linearly between the measured
+    tailwaters; a target outside them is refused (InputError naming h_out and the range)."""
+    table = fixed_bed_crests()
+    low, high = float(table[0, 0]), float(table[-1, 0])
+    require(low - 1e-9 <= target <= high + 1e-9, "h_out", target,
+            f"the fixed-bed crests are measured for tailwaters in [{low:g}, {high:g}] m; "
+            f"outside them set tailwater_set_by=controller")
+    return float(np.interp(target, table[:, 0], table[:, 1]))
 
 
 class TailwaterController:

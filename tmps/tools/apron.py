@@ -180,7 +180,7 @@ def main(argv=None) -> int:
         points = {}
         for level in levels:
             if args.controlled:
-                point = {"h_out": f"{level:g}"}
+                point = {"h_out": f"{level:g}", "tailwater_set_by": "controller", "t_end": "60"}
             else:
                 if round(level, 4) not in regimes:
                     raise InputError(f"levels = {level:g}: the regime map {args.regimes} has no crest for it; "

@@ -305,7 +305,7 @@ def test_the_apron_s_crest_is_the_fixed_bed_crest_of_its_tailwater():
     from tmps.flume.tailwater import fixed_bed_crests
     from tmps.scene import load_scene
 
-    table = {round(t, 4): c for t, c in fixed_bed_crests()}
+    table = {round(float(r["target_m"]), 4): float(r["crest_m"]) for r in fixed_bed_crests()}
     assert table[0.1092] == pytest.approx(0.037804) and table[0.15] == pytest.approx(0.073813)
     p = load_scene(SCENES / "bed_protection.py", []).params
     assert (p.h_out, p.h_weir, p.release_at, p.t_end) == (None, pytest.approx(0.037804), 10.0, 13.0)

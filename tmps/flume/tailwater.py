@@ -59,23 +59,22 @@ FIXED_BED_CRESTS = "fixed_bed_crests.csv"  # in tmps/data: the crest of each tai
 
 
 def fixed_bed_crests() -> np.ndarray:
-    """(target [m], crest [m]) rows: the crests the controller found for the fixed-bed flume's
-    tailwaters (tmps/data/fixed_bed_crests.csv, with its source in its header)."""
+    """The fixed-bed flume's measured tailwaters, a structured array with fields target_m, crest_m,
+    depth_m and verdict (tmps/data/fixed_bed_crests.csv, with its source in its header)."""
     text = files("tmps").joinpath("data", FIXED_BED_CRESTS).read_text(encoding="utf-8")
     lines = [line for line in text.splitlines() if line and not line.startswith("#")]
-    rows = np.genfromtxt(lines, delimiter=",", names=True)
-    return np.stack([rows["target_m"], rows["crest_m"]], axis=1)
+    return np.genfromtxt(lines, delimiter=",", names=True, dtype=None, encoding="utf-8")
 
 
 def fixed_bed_crest(target: float) -> float:
     """The crest for ``target`` over the fixed bed, interpolated linearly between the measured
     tailwaters; a target outside them is refused (InputError naming h_out and the range)."""
     table = fixed_bed_crests()
-    low, high = float(table[0, 0]), float(table[-1, 0])
+    low, high = float(table["target_m"][0]), float(table["target_m"][-1])
     require(low - 1e-9 <= target <= high + 1e-9, "h_out", target,
             f"the fixed-bed crests are measured for tailwaters in [{low:g}, {high:g}] m; "
             f"outside them set tailwater_set_by=controller")
-    return float(np.interp(target, table[:, 0], table[:, 1]))
+    return float(np.interp(target, table["target_m"], table["crest_m"]))
 
 
 class TailwaterController:

@@ -2,15 +2,16 @@
 which block moves first and when, beside the Isbash critical velocity.
 
     python -m tmps.tools.apron [--levels 0.1092,0.12,...] [--set name=value ...] [--jobs 1]
-        [--regimes docs/regime_map.csv] [--release 10] [--observe 3] [--controlled] [--out DIR]
+        [--regimes REGIME_MAP.csv] [--release 10] [--observe 3] [--controlled] [--out DIR]
 
 Each level is one independent run of scenes/bed_protection.py (a point of tmps.tools.sweep, in
-DIR/points/<point>). By default the weir's crest is the one the fixed-bed regime map (``--regimes``)
-found for that tailwater (its rising branch), fixed from the start; the blocks are held until
+DIR/points/<point>). By default the weir's crest is the one the fixed-bed flume found for that
+tailwater (tmps/data/fixed_bed_crests.csv, the rising branch of docs/regime_map.csv at l0 = 5 mm; or
+the rising branch of the regime map ``--regimes``), fixed from the start; the blocks are held until
 ``--release`` s, when the flow has long settled, and then observed for ``--observe`` s. With
-``--controlled`` the controller sets the crest instead, and the blocks are freed when the
-observation begins (the scene's default: slower, and with an apron on the bed the controller may
-not settle). Per level it reports the apron's verdict, the blocks that moved, the first to move
+``--controlled`` the controller sets the crest instead (``tailwater_set_by=controller``), and the
+blocks are freed when the observation begins (slower, and with an apron on the bed the controller
+does not settle). Per level it reports the apron's verdict, the blocks that moved, the first to move
 and when, and, from the same run while its blocks were held (a fixed bed of the apron's shape), the
 speed of the water in the layer one block deep above each block (``approach_speed_m_per_s``).
 Beside it, Isbash's critical velocity for a block of size d and relative density Delta =
@@ -19,7 +20,7 @@ rho_block / rho_water - 1,
     U_c = C sqrt(2 g Delta d),   C = 0.86 (high turbulence) and 1.20 (low turbulence),
 
 and which blocks' approach speed exceeds it. The flow's regime at each level is the fixed-bed flume's
-(``--regimes``: the regime map of the same numerics, its rising branch), since the blocks fill the
+(the same table, measured with the same numerics), since the blocks fill the
 bed cells the regime's near-bed velocity is measured in.
 
 Writes DIR/apron.csv (one row per level), DIR/apron.md and DIR/apron.png (top: approach speed above
@@ -36,6 +37,7 @@ import numpy as np
 
 from tmps.catalogue import packaged
 from tmps.errors import InputError
+from tmps.flume.tailwater import fixed_bed_crests
 from tmps.output.files import save_figure, write_records, write_text
 from tmps.scene import load_scene
 from tmps.tools.sweep import point_key, sweep
@@ -51,10 +53,13 @@ def isbash(density: float, size: float, c: float) -> float:
     return c * math.sqrt(2.0 * G * max(density / RHO_WATER - 1.0, 0.0) * size)
 
 
-def fixed_bed_levels(path: Path) -> dict:
-    """target depth -> (verdict, crest [m], measured depth [m]) from a regime map's csv, its rising
-    branch."""
-    if not path or not Path(path).exists():
+def fixed_bed_levels(path: Path = None) -> dict:
+    """target depth -> (verdict, crest [m], measured depth [m]): from a regime map's csv, its rising
+    branch, or with no path the fixed-bed crests that ship with tmps (tmps.flume.tailwater)."""
+    if path is None:
+        return {round(float(r["target_m"]), 4): (str(r["verdict"]), float(r["crest_m"]), float(r["depth_m"]))
+                for r in fixed_bed_crests()}
+    if not Path(path).exists():
         return {}
     rows = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
     out = {}
@@ -166,8 +171,8 @@ def main(argv=None) -> int:
     ap.add_argument("--levels", default=",".join(f"{x:g}" for x in LEVELS), help="tailwater targets [m], comma-separated")
     ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, locally")
-    ap.add_argument("--regimes", type=Path, default=Path("docs/regime_map.csv"),
-                    help="the fixed-bed regime map whose verdicts the table shows")
+    ap.add_argument("--regimes", type=Path, default=None,
+                    help="a fixed-bed regime map (regime_map.csv) for the crests and verdicts; default: tmps's own, at 5 mm")
     ap.add_argument("--release", type=float, default=10.0, help="blocks held until then [s] (fixed crests)")
     ap.add_argument("--observe", type=float, default=3.0, help="observation after the release [s] (fixed crests)")
     ap.add_argument("--controlled", action="store_true", help="the controller sets the crest; blocks free at the observation")
@@ -183,7 +188,7 @@ def main(argv=None) -> int:
                 point = {"h_out": f"{level:g}", "tailwater_set_by": "controller", "t_end": "60"}
             else:
                 if round(level, 4) not in regimes:
-                    raise InputError(f"levels = {level:g}: the regime map {args.regimes} has no crest for it; "
+                    raise InputError(f"levels = {level:g}: {args.regimes or 'the fixed-bed crests'} have no crest for it; "
                                      f"choose among {sorted(regimes)} or use --controlled")
                 point = {"h_out": "none", "h_weir": f"{regimes[round(level, 4)][1]:.5f}",
                          "release_at": f"{args.release:g}", "t_end": f"{args.release + args.observe:g}",

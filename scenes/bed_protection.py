@@ -14,8 +14,8 @@ at the plunging case's 10.92 cm; ``--set h_out=0.15`` for the undular jump.
 
 The tailwater: by default (``tailwater_set_by=fixed_bed_crest``) the weir's crest is fixed from
 the start at the crest that gives h_out over the fixed bed (tmps/data/fixed_bed_crests.csv,
-measured for 10.92-18 cm at l0 = 5 mm, interpolated between; at 2.5 mm the 10.92 cm crest drains
-the pool); the blocks are held until ``release_at`` (10 s:
+measured for 10.92-18 cm at l0 = 5 mm, interpolated between; at another spacing the crest differs:
+at 2.5 mm 10.92 cm needs 4.00 cm, not 3.78); the blocks are held until ``release_at`` (10 s:
 the flow has long settled) and observed until ``t_end`` (13 s). With
 ``tailwater_set_by=controller`` the controller sets the crest with the apron in place and the
 blocks are freed when the observation (``average_time``) begins; give it ``t_end=60``. The same

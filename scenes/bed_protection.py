@@ -50,7 +50,8 @@ class Params(FlumeParams):
 
     def __post_init__(self):
         super().__post_init__()
-        require(self.tailwater_set_by in SET_BY, "tailwater_set_by", self.tailwater_set_by, f"one of {', '.join(SET_BY)}")
+        require(self.tailwater_set_by in SET_BY, "tailwater_set_by", self.tailwater_set_by,
+                f"one of {', '.join(SET_BY)}")
         if self.fixed_bed_crest:
             require(self.h_weir is None, "h_weir", self.h_weir,
                     "with h_out and the fixed-bed crest the crest comes from h_out: give one of them")
@@ -76,7 +77,6 @@ class Params(FlumeParams):
         count = int(math.floor((self.apron_end - self.apron_start) / self.block_size + 1e-9))
         return [Body("rectangle", self.block_density, self.apron_start + (k + 0.5) * self.block_size,
                      0.5 * self.block_size, width=self.block_size, height=self.block_size) for k in range(count)]
-
 
     @property
     def fixed_bed_crest(self) -> bool:

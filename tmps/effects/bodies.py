@@ -963,7 +963,8 @@ class BodyLog(Probe):
         self.figure(out_dir / "bodies.png", rows)
         first = [b for b in per_body if b["t_first_motion_s"] is not None]
         first = min(first, key=lambda b: b["t_first_motion_s"]) if first else None
-        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": verdict(moved, len(per_body), released is not None),
+        judged = verdict(moved, len(per_body), released is not None)
+        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": judged,
                            "released_at_s": released, "observed_s": float(rows[-1, 0] - released) if released is not None else 0.0,
                            "first_to_move": first["id"] if first else None,
                            "t_first_motion_s": first["t_first_motion_s"] if first else None,

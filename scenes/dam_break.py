@@ -24,8 +24,8 @@ class Params(SceneParams):
         super().__post_init__()
         require(self.column_width >= 2 * self.l0, "column_width", self.column_width, f"must be >= 2 l0 = {2 * self.l0} m")
         require(self.column_height >= 2 * self.l0, "column_height", self.column_height, f"must be >= 2 l0 = {2 * self.l0} m")
-        require(self.tank_length > self.column_width, "tank_length", self.tank_length,
-                f"the tank must be longer than the column (column_width = {self.column_width} m)")
+        require(self.column_width < self.tank_length <= 100.0, "tank_length", self.tank_length,
+                f"the tank must be longer than the column (column_width = {self.column_width} m) and at most 100 m")
         require(self.wall_height >= self.column_height, "wall_height", self.wall_height,
                 f"the tank walls must be at least as high as the column ({self.column_height} m)")
 

@@ -8,11 +8,13 @@ bodies.csv (the body's pose, velocity and forces over time) and gauges.csv (the 
 """
 from dataclasses import dataclass
 
-from tmps.effects.bodies import Body, BodyLog, ReleaseAt, place_bodies
+from tmps.effects.bodies import RigidBodies
 from tmps.errors import require
 from tmps.flume.gauges import Gauges, flat_bed
 from tmps.geometry import Box, lattice_particles, open_tank
+from tmps.probes.bodies import BodyLog, ReleaseAt
 from tmps.scene import Physics, Scene, SceneParams
+from tmps.shapes import Body
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,7 @@ def build(p: Params) -> Scene:
     solids = open_tank(p.width, p.wall_height, t)
     bounds = Box(-t, -t, p.width + t, p.wall_height)
     water = lattice_particles(p.l0, p.re_over_l0, bounds, [Box(0.0, 0.0, p.width, p.depth)], solids)
-    particles, bodies, displaced = place_bodies(water, [p.body()], solids, p, physics.dummy_layers, hold=p.body_hold > 0)
+    particles, bodies, displaced = RigidBodies.from_params(p, [p.body()], solids, hold=p.body_hold > 0).place(water)
     release = (ReleaseAt(p.body_hold),) if p.body_hold > 0 else ()
     return Scene(name="floating_box", params=p, physics=physics, effects=p.effects(bodies), particles=particles,
                  domain=Box(bounds.x0 - 2 * p.l0, bounds.y0 - 2 * p.l0, bounds.x1 + 2 * p.l0, bounds.y1 + 0.3),

@@ -8,11 +8,13 @@ against the far wall, where the jet's water falls on them.
 from dataclasses import dataclass
 
 from tmps.effects import Inflow
-from tmps.effects.bodies import Body, BodyLog, place_bodies
+from tmps.effects.bodies import RigidBodies
 from tmps.errors import require
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
+from tmps.probes.bodies import BodyLog
 from tmps.scene import Physics, Scene, SceneParams
+from tmps.shapes import Body
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ def build(p: Params) -> Scene:
     if p.blocks:
         blocks = [Body("rectangle", p.block_density, x1 - (k + 0.5) * p.block_size, 0.5 * p.block_size,
                        width=p.block_size, height=p.block_size) for k in range(p.blocks)]
-        particles, record, _ = place_bodies(particles, blocks, solids, p, physics.dummy_layers)
+        particles, record, _ = RigidBodies.from_params(p, blocks, solids).place(particles)
         bodies, probes = (record,), (BodyLog(),)
     volume = p.v_jet * p.jet_depth * p.t_end + (x1 - x0) * 0.05
     return Scene(name="jet_impact", params=p, physics=physics,

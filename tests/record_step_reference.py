@@ -36,9 +36,9 @@ SHORT = {
 LONG_DAM_BREAK = ("dam_break.py", ["l0=0.005", "t_end=0.27"])
 LONG_FLUME = ("plunging.py", ["l0=0.01", "t_end=3"])
 FLUME_DEPTH_WINDOW = (2.0, 3.0)  # the station depth is averaged over this window [s]
-# what today's code needs to run what the reference's step ran: its tailwater controller is today's "integral"
-# one, its station depth the mean over 2 cm, and its crest fixed once frozen (no hold)
-REFERENCE_SETTINGS = ("controller=integral", "station_reach=0.02", "hold_gain=0")
+# what today's code needs to run what the reference's step ran: its tailwater controller searched the crest
+# (today's "integral" one), its station depth the mean over 2 cm, and its crest fixed once frozen (no hold)
+REFERENCE_SETTINGS = ("tailwater_set_by=controller", "controller=integral", "station_reach=0.02", "hold_gain=0")
 
 
 def run(scene_file, assignments, out, checkpoint_every=None):

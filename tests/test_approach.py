@@ -44,12 +44,12 @@ def test_the_log_law_has_the_friction_velocity_of_its_discharge():
     assert u_star == pytest.approx(KARMAN * 0.8 / (math.log(30 * 0.05 / 0.001) - 1), rel=0.02)
 
 
-@pytest.mark.parametrize("profile", ["power", "log"])
+@pytest.mark.parametrize("profile", ["power", pytest.param("log", marks=pytest.mark.slow)])
 def test_each_row_enters_each_time_it_has_moved_l0(profile):
     """Half a simulated second of the coarse flume: every row has appended floor(u_j t / l0)
     particles, so the volume delivered is l0^2 times their sum, q t to within a particle per row;
     each row's particles in the zone are l0 apart and move at its speed; the ledger balances."""
-    scene = load_scene(SCENES / "plunging.py", ["l0=0.01", f"inflow_profile={profile}"])
+    scene = load_scene(SCENES / "plunging.py", ["l0=0.01", f"inflow_profile={profile}", "tailwater_set_by=controller"])
     solver = Solver(scene)
     inflow = scene.effect(Inflow)
     speeds = inflow.row_velocities
@@ -78,10 +78,12 @@ def test_each_row_enters_each_time_it_has_moved_l0(profile):
     assert np.isfinite(snap["x"]).all() and np.isfinite(snap["v"]).all()
 
 
+@pytest.mark.slow  # three seconds of the coarse flume
 def test_the_profile_measured_at_the_inlet_is_the_prescribed_one(tmp_path):
     """Three simulated seconds of the coarse flume with the 1/7 law: at the inlet section each
     row's mean u is within 5% of its prescribed velocity; the file and figure are written."""
-    done = run_cli(SCENES / "plunging.py", "--set", "l0=0.01", "--set", "inflow_profile=power", "--t-end", "3",
+    done = run_cli(SCENES / "plunging.py", "--set", "l0=0.01", "--set", "inflow_profile=power", "--set",
+                   "tailwater_set_by=controller", "--t-end", "3",
                    "--no-video", "--out", tmp_path)
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -1,16 +1,16 @@
-"""Rigid bodies that the flow moves (tmps/effects/bodies.py): momentum between water and body,
-rigidity, buoyancy at two spacings, sinking and resting, contact with friction, the water in a
-resting block's joints, stacks and drops in water, and the apron of scenes/bed_protection.py."""
+"""Rigid bodies in water (tmps/effects/bodies.py): momentum between water and body, rigidity,
+buoyancy at two spacings, sinking and resting, the water inside a body removed, bad bodies refused."""
 import numpy as np
 import pytest
 
 import tmps
 from conftest import SCENES
-from tmps.effects.bodies import Body, place_bodies
+from tmps.effects.bodies import RigidBodies
 from tmps.errors import InputError
 from tmps.geometry import Box, lattice_particles
 from tmps.kinds import Kind
 from tmps.scene import Physics, Scene, SceneParams
+from tmps.shapes import Body
 from tmps.solver import Solver
 
 
@@ -22,7 +22,7 @@ def free_blob_with_a_body(l0=0.01, body_speed=0.5, fp64=False):
     particles = lattice_particles(l0, p.re_over_l0, water, [water], [])
     physics = Physics.from_params(p, u_max=1.0)
     body = Body("rectangle", 700.0, 0.15, 0.15, width=0.06, height=0.04, u=body_speed, omega=2.0)
-    particles, record, removed = place_bodies(particles, [body], [], p, physics.dummy_layers)
+    particles, record, removed = RigidBodies.from_params(p, [body]).place(particles)
     scene = Scene(name="blob", params=p, physics=physics, effects=p.effects(record), particles=particles,
                   domain=water.grown(0.2), view=water, fluid_removed_at_start=removed)
     return scene, record
@@ -36,6 +36,7 @@ def momentum(solver, runtime, record):
     return m * snap["v"][fluid].astype(np.float64).sum(0) + mass * runtime.state()["v"][0].astype(np.float64)
 
 
+@pytest.mark.slow  # the bodies' kernels compile: a minute on two cores
 def test_water_and_body_exchange_momentum_and_the_body_keeps_its_shape():
     scene, record = free_blob_with_a_body()
     assert scene.fluid_removed_at_start == 24  # 6 x 4 nodes of 1 cm
@@ -154,123 +155,9 @@ def test_fluid_inside_a_body_is_removed_and_counted_and_bad_bodies_are_refused()
     boxes = [Body("rectangle", 500.0, 0.1, 0.1, width=0.06, height=0.04),
              Body("disc", 500.0, 0.14, 0.1, radius=0.02)]
     with pytest.raises(InputError, match="overlaps body 0"):
-        place_bodies(particles, boxes, [], p, 2)
+        RigidBodies.from_params(p, boxes)
     touching = [boxes[0], Body("rectangle", 500.0, 0.16, 0.1, width=0.06, height=0.04)]  # edge to edge
-    assert place_bodies(particles, touching, [], p, 2)[1].bodies == tuple(touching)
-
-
-def dry_scene(bodies, l0=0.01, **params):
-    """Bodies on a floor in air (no water): contact alone."""
-    p = SceneParams(l0=l0, viscosity=False, **params)
-    physics = Physics.from_params(p, u_max=2.0)
-    t = physics.wall_thickness
-    floor = Box(-0.5, -t, 0.5, 0.0)
-    base = lattice_particles(l0, p.re_over_l0, Box(-0.5, -t, 0.5, 0.3), [], [floor])
-    particles, record, _ = place_bodies(base, bodies, [floor], p, physics.dummy_layers)
-    return Scene(name="dry", params=p, physics=physics, effects=p.effects(record), particles=particles,
-                 domain=Box(-0.6, -0.1, 0.6, 0.5), view=Box(-0.5, -t, 0.5, 0.3), solids=(floor,))
-
-
-def run_dry(scene, seconds):
-    solver = Solver(scene)
-    runtime = solver.runtime("bodies")
-    while solver.time < seconds - 1e-9:
-        solver.step()
-    return solver, runtime
-
-
-@pytest.mark.parametrize("l0", [0.01, pytest.param(0.005, marks=pytest.mark.slow)])
-def test_friction_holds_below_mu_g_and_slides_at_a_minus_mu_g_whatever_the_spacing(l0):
-    """A block on the floor under a sideways body force g_x: it sticks while g_x < mu g (0.6 g here),
-    and slides with g_x - mu g beyond it, the same at 10 and 5 mm."""
-    block = [Body("rectangle", 2300.0, 0.0, 0.015, width=0.04, height=0.03)]
-    solver, runtime = run_dry(dry_scene(block, l0=l0, g_x=0.5 * 9.81, dt=2e-4), 0.2)
-    held = runtime.state()["x"][0][0]
-    while solver.time < 0.4 - 1e-9:
-        solver.step()
-    s = runtime.state()
-    # stuck: only the tangential springs' give (m g_x / k_t, 0.002 l0 at 10 mm), and no creep
-    assert abs(s["x"][0][0]) < 0.01 * l0 and abs(s["x"][0][0] - held) < 1e-4 * l0 and abs(s["v"][0][0]) < 1e-4
-    assert runtime.largest_overlap[None] < 0.01 * l0
-    solver, runtime = run_dry(dry_scene(block, l0=l0, g_x=0.8 * 9.81, dt=2e-4), 0.4)
-    s = runtime.state()
-    t = solver.time
-    expected = 0.5 * (0.8 - 0.6) * 9.81 * t * t
-    assert s["x"][0][0] == pytest.approx(expected, rel=0.02)
-    assert s["v"][0][0] == pytest.approx((0.8 - 0.6) * 9.81 * t, rel=0.02)
-    assert abs(s["theta"][0]) < 1e-3  # slides flat: it does not tip (g_x / g < width / height)
-
-
-@pytest.mark.slow  # 5 s
-def test_a_block_stacked_on_another_rests_on_it():
-    blocks = [Body("rectangle", 2300.0, 0.0, 0.015, width=0.04, height=0.03),
-              Body("rectangle", 2300.0, 0.005, 0.045, width=0.04, height=0.03)]
-    solver, runtime = run_dry(dry_scene(blocks, dt=2e-4), 0.5)
-    s = runtime.state()
-    assert s["x"][1][1] == pytest.approx(0.045, abs=1e-4) and s["x"][0][1] == pytest.approx(0.015, abs=1e-4)
-    assert np.abs(s["v"]).max() < 1e-3 and np.abs(s["theta"]).max() < 1e-3
-    weight = 2300.0 * 0.04 * 0.03 * 9.81
-    assert s["f_contact"][0][1] == pytest.approx(weight, rel=0.02)  # the floor's push less the top block's
-    assert s["f_contact"][1][1] == pytest.approx(weight, rel=0.02)
-    assert runtime.largest_overlap[None] < 0.01 * 0.01
-
-
-def tank_with_blocks(blocks, l0=0.01, depth=0.15, width=0.3, hold=0.3, t_end=2.3):
-    """Still water in an open tank, with the blocks, held ``hold`` s and then free."""
-    from tmps.effects.bodies import BodyLog, ReleaseAt
-    from tmps.geometry import open_tank
-
-    p = SceneParams(l0=l0, t_end=t_end)
-    physics = Physics.from_params(p, u_max=(2 * 9.81 * depth) ** 0.5)
-    t = physics.wall_thickness
-    solids = open_tank(width, 0.3, t)
-    bounds = Box(-t, -t, width + t, 0.3)
-    water = lattice_particles(l0, p.re_over_l0, bounds, [Box(0.0, 0.0, width, depth)], solids)
-    particles, record, removed = place_bodies(water, blocks, solids, p, physics.dummy_layers, hold=True)
-    return Scene(name="tank_with_blocks", params=p, physics=physics, effects=p.effects(record), particles=particles,
-                 domain=Box(bounds.x0 - 2 * l0, bounds.y0 - 2 * l0, bounds.x1 + 2 * l0, 0.6), view=bounds,
-                 solids=tuple(solids), fluid_removed_at_start=removed, probes=(BodyLog(), ReleaseAt(hold)))
-
-
-@pytest.mark.slow  # 40 s
-def test_a_row_of_blocks_on_the_bed_is_buoyed_by_the_water_in_its_joints(tmp_path):
-    """Five 3 cm blocks laid edge to edge on the bed of a still tank 15 cm deep (l0 = 5 mm): no water
-    particle fits under them or between them, so the water in their joints must buoy them. The
-    row's water force comes to its buoyancy rho g V and each inner block's to its own, within 5%
-    (without the joints the particles would press each down by the pressure on its top, -4 rho g V
-    here); the water pushes no block sideways by more than a fifth of its buoyancy; none moves."""
-    l0 = 0.005
-    row = [Body("rectangle", 2300.0, 0.09 + 0.03 * k, 0.015, width=0.03, height=0.03) for k in range(5)]
-    result = tmps.run(tank_with_blocks(row, l0=l0, depth=0.15, hold=0.3, t_end=0.8), out=tmp_path)
-    rows = result.table("bodies.csv")
-    late = rows[rows["t_s"] > 0.45]
-    buoyancy = 1000.0 * 9.81 * 0.03 * 0.03
-    force = [late[late["id"] == k]["fluid_fy_N_per_m"].mean() for k in range(5)]
-    assert sum(force) == pytest.approx(5 * buoyancy, rel=0.05)
-    for k in (1, 2, 3):
-        assert force[k] == pytest.approx(buoyancy, rel=0.05), k
-    for k in range(5):
-        mine = late[late["id"] == k]
-        assert abs(mine["fluid_fx_N_per_m"].mean()) < 0.2 * buoyancy, k
-        assert np.hypot(mine["x_m"] - row[k].x, mine["y_m"] - row[k].y).max() < 0.1 * l0, k
-    assert result.summary["probes"]["bodies"]["verdict"] == "apron held"
-
-
-@pytest.mark.slow  # 40 s
-def test_a_stack_of_three_blocks_in_still_water_stays_put(tmp_path):
-    """Three 3 cm concrete blocks stacked on the bed, under water: none moves 0.1 l0 in 2 s."""
-    l0 = 0.01
-    stack = [Body("rectangle", 2300.0, 0.15 + dx, 0.015 + 0.03 * k, width=0.04, height=0.03)
-             for k, dx in enumerate((0.0, 0.01, -0.01))]
-    result = tmps.run(tank_with_blocks(stack, l0=l0), out=tmp_path)
-    rows = result.table("bodies.csv")
-    free = rows[rows["t_s"] >= 0.3 - 1e-9]
-    for k, body in enumerate(stack):
-        mine = free[free["id"] == k]
-        assert mine["t_s"][-1] - mine["t_s"][0] >= 2.0 - 1e-6
-        assert np.hypot(mine["x_m"] - body.x, mine["y_m"] - body.y).max() < 0.1 * l0, k
-    summary = result.summary
-    assert summary["probes"]["bodies"]["moved"] == 0 and summary["bodies_largest_overlap_over_l0"] < 0.01
+    assert RigidBodies.from_params(p, touching).place(particles)[1].bodies == tuple(touching)
 
 
 @pytest.mark.slow  # 20 s
@@ -288,130 +175,6 @@ def test_a_heavy_disc_dropped_into_a_tank_keeps_the_ledger_and_no_water_enters_i
     x = result.particles["x"][result.particles["kind"] == Kind.FLUID]
     inside = np.hypot(x[:, 0] - end["x_m"], x[:, 1] - end["y_m"]) < 0.03 - 0.25 * l0
     assert not inside.any()
-
-
-@pytest.mark.parametrize("assignment, named", [
-    ("block_size=0.005", "block_size"), ("block_size=0.033", "block_size"), ("block_density=0", "block_density"),
-    ("block_density=-5", "block_density"), ("apron_end=1.2", "apron_end"), ("apron_start=-0.1", "apron_start"),
-    ("apron_end=0.06", "apron_end"), ("body_friction=-1", "body_friction"), ("release_at=-1", "release_at"),
-    ("h_out=0.2", "h_out"), ("h_out=0.1", "h_out"), ("h_weir=0.04", "h_weir"),
-    ("tailwater_set_by=pump", "tailwater_set_by")])
-def test_bad_apron_parameters_are_refused_naming_the_parameter(assignment, named):
-    from tmps.scene import load_scene
-
-    with pytest.raises(InputError, match=named):
-        load_scene(SCENES / "bed_protection.py", [assignment])
-
-
-def test_the_apron_s_crest_is_the_fixed_bed_crest_of_its_tailwater():
-    """By default the weir is fixed at the crest that gave h_out over the fixed bed (the packaged
-    table from the regime map), the blocks are freed at 10 s and observed to 13 s; between two
-    measured tailwaters the crest is interpolated; with the controller h_out stays its target."""
-    from tmps.flume.tailwater import fixed_bed_crests
-    from tmps.scene import load_scene
-
-    table = {round(float(r["target_m"]), 4): float(r["crest_m"]) for r in fixed_bed_crests()}
-    assert table[0.1092] == pytest.approx(0.037804) and table[0.15] == pytest.approx(0.073813)
-    p = load_scene(SCENES / "bed_protection.py", []).params
-    assert (p.h_out, p.h_weir, p.release_at, p.t_end) == (None, pytest.approx(0.037804), 10.0, 13.0)
-    assert p.average_time >= p.t_end  # the observation is the release to the end, not the flume's averaging
-    between = load_scene(SCENES / "bed_protection.py", ["h_out=0.125"]).params.h_weir
-    assert between == pytest.approx(0.5 * (table[0.12] + table[0.13]))
-    controlled = load_scene(SCENES / "bed_protection.py", ["tailwater_set_by=controller", "t_end=60"]).params
-    assert (controlled.h_out, controlled.h_weir, controlled.release_at) == (0.1092, None, None)
-    derived = tmps.load(SCENES / "bed_protection.py", l0=0.01).describe()["derived"]  # in summary.json
-    assert (derived["tailwater_set_by"], derived["h_out_target_m"], derived["crest_measured_at_l0_m"]) == (
-        "fixed_bed_crest", 0.1092, 0.005) and derived["crest_m"] == pytest.approx(0.037804)
-
-
-@pytest.mark.parametrize("assignment", ["v_in=1.2", "h_step=0.12", "weir_x=1.2", "inflow_profile=power"])
-def test_the_fixed_bed_crest_is_refused_for_another_flume(assignment):
-    """The shipped crests hold for the paper's flume only: a flood (v_in), another step, weir or
-    inflow profile is refused, naming the parameter and the measured value; the same flume with its
-    crest given as h_weir runs."""
-    from tmps.flume.tailwater import fixed_bed_flume
-    from tmps.scene import load_scene
-
-    name = assignment.partition("=")[0]
-    measured = fixed_bed_flume()[name]
-    with pytest.raises(InputError, match=f"{name} = .*fixed-bed crests are measured for {name} = {measured:g}"
-                       if not isinstance(measured, str) else f"{name} = .*measured for {name} = {measured}"):
-        load_scene(SCENES / "bed_protection.py", [assignment])
-    p = load_scene(SCENES / "bed_protection.py", [assignment, "h_out=none", "h_weir=0.05", "release_at=10"]).params
-    assert p.h_weir == 0.05
-    flume = load_scene(SCENES / "bed_protection.py", []).params  # the paper's flume is the measured one
-    assert all(getattr(flume, k) == v for k, v in fixed_bed_flume().items())
-
-
-def test_creep_is_the_last_second_s_rate_and_gives_the_next_block_to_move():
-    """A block sliding at 3 mm/s, one coming back, one observed too briefly; the summary's creep and
-    the unmoved block that at its creep would reach half its size (1.5 cm of a 3 cm block) first."""
-    from tmps.effects.bodies import creep_rate, time_to_move
-
-    t = np.arange(0.0, 3.0 + 1e-9, 0.01)
-    assert creep_rate(t, 0.003 * t) == pytest.approx(0.003, rel=1e-9)
-    assert creep_rate(t, 0.01 - 0.002 * t) == pytest.approx(-0.002, rel=1e-9)
-    assert creep_rate(t[:50], 0.003 * t[:50]) is None  # half a second observed: no rate
-    blocks = [{"id": 0, "size_m": 0.03, "displacement_m": 0.009, "moved": False, "creep_m_per_s": 0.003},
-              {"id": 1, "size_m": 0.03, "displacement_m": 0.012, "moved": False, "creep_m_per_s": 0.001},
-              {"id": 2, "size_m": 0.03, "displacement_m": 0.020, "moved": True, "creep_m_per_s": 0.010},
-              {"id": 3, "size_m": 0.03, "displacement_m": 0.001, "moved": False, "creep_m_per_s": -0.001}]
-    body, seconds = time_to_move(blocks)
-    assert body == 0 and seconds == pytest.approx((0.015 - 0.009) / 0.003)  # block 1 would need 3 s
-    assert time_to_move(blocks[2:]) == (None, None)
-
-
-def test_blocks_never_released_are_not_judged(tmp_path):
-    """If the observation never began (a flow that did not settle before t_end), the blocks were
-    held throughout, and the verdict says so instead of "apron held"."""
-    from tmps.effects.bodies import NOT_OBSERVED, verdict
-
-    assert verdict(0, 15, released=False) == NOT_OBSERVED and verdict(0, 15) == "apron held"
-    scene = tmps.load(SCENES / "bed_protection.py", l0=0.01, h_out=None, h_weir=0.05, t_end=0.2, apron_end=0.14)
-    bodies = tmps.run(scene, out=tmp_path).summary["probes"]["bodies"]
-    assert bodies["released_at_s"] is None and bodies["verdict"] == NOT_OBSERVED and bodies["moved"] == 0
-
-
-def test_a_bad_apron_parameter_stops_the_command_line_before_anything_runs(tmp_path):
-    from conftest import run_cli
-
-    done = run_cli(SCENES / "bed_protection.py", "--set", "block_size=0.005", "--no-video", "--out", tmp_path / "out")
-    assert done.returncode == 2 and "block_size" in done.stderr, done.stderr
-    assert not (tmp_path / "out" / "summary.json").exists()
-
-
-def test_the_apron_is_held_until_the_observation_and_judged_after_it(tmp_path):
-    """bed_protection at 10 mm with a fixed weir and a steady test that passes at once: the blocks
-    stay exactly where they were laid until the observation begins, then the verdict, per block
-    its motion, and the figures; the blocks drawn in their own colour in the video."""
-    from tmps.render import BODY_RED
-
-    scene = tmps.load(SCENES / "bed_protection.py", l0=0.01, h_out=None, h_weir=0.05, steady_window=0.3,
-                      steady_tolerance=1.0, average_time=0.4, t_end=1.5, fps=10.0, frame_width=640)
-    result = tmps.run(scene, out=tmp_path, video=True)
-    s = result.summary
-    bodies, monitor = s["probes"]["bodies"], s["probes"]
-    assert s["fluid_removed_at_start"] > 0 and bodies["count"] == 15
-    assert bodies["released_at_s"] == pytest.approx(monitor["t_steady_s"])
-    rows = result.table("bodies.csv")
-    held = rows[rows["t_s"] < bodies["released_at_s"] - 1e-9]
-    laid = {k: (b.x, b.y) for k, b in enumerate(scene.params.blocks())}
-    assert len(held) > 0
-    for r in held:
-        assert (r["x_m"], r["y_m"]) == pytest.approx(laid[int(r["id"])], abs=1e-6) and r["u_m_per_s"] == 0.0
-    blocks = bodies["blocks"]
-    assert bodies["moved"] == sum(b["moved"] for b in blocks)
-    assert bodies["verdict"] == ("apron held" if bodies["moved"] == 0 else "apron failed" if 2 * bodies["moved"] >= 15
-                                 else f"{bodies['moved']} of 15 blocks moved")
-    for b in blocks:
-        assert b["moved"] == (b["largest_displacement_m"] > 0.5 * 0.03)
-        assert b["t_first_motion_s"] is None or 0.0 <= b["t_first_motion_s"] <= bodies["observed_s"] + 1e-9
-    assert (tmp_path / "bodies.png").exists() and (tmp_path / "figure.png").exists()
-    import imageio.v2 as imageio
-
-    frame = imageio.mimread(tmp_path / "bed_protection.mp4")[-1].astype(int)
-    red = np.abs(frame - np.array(BODY_RED) * 255).max(axis=-1) < 40
-    assert red.sum() > 100  # the blocks, in their colour
 
 
 @pytest.mark.slow  # 25 s

@@ -13,8 +13,9 @@ def load(path):
         return {k: npz[k] for k in npz.files}
 
 
-@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), ("plunging.py", []),
-                                          ("plunging.py", ["--set", "inflow_profile=log"]),
+@pytest.mark.parametrize("scene, extra", [("dam_break.py", ["--fp64"]), pytest.param("plunging.py", [], marks=pytest.mark.slow),
+                                          pytest.param("plunging.py", ["--set", "inflow_profile=log", "--set",
+                                                                       "tailwater_set_by=controller"], marks=pytest.mark.slow),
                                           pytest.param("bed_protection.py", ["--set", "release_at=0.01"],
                                                        marks=pytest.mark.slow), pytest.param(
     "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"],

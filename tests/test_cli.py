@@ -12,9 +12,12 @@ import pytest
 from conftest import ROOT, SCENES, run_cli
 
 ALL_SCENES = sorted(p for p in SCENES.glob("*.py") if not p.name.startswith("_"))
+# the bodies' kernels take most of a minute to compile: the scenes with bodies run in the slow tier
+SLOW_SCENES = ("bed_protection", "floating_box")
 
 
-@pytest.mark.parametrize("scene", ALL_SCENES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("scene", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_SCENES else p
+                                   for p in ALL_SCENES], ids=lambda p: p.stem)
 def test_every_scene_runs_a_few_steps(scene, tmp_path):
     coarse = [] if scene.stem == "poiseuille" else ["--set", "l0=0.01"]  # the 1 cm channel is 20 l0 wide already
     proc = run_cli(scene, "--t-end", "0.002", *coarse, "--no-video", "--out", tmp_path)
@@ -84,6 +87,31 @@ def test_broken_scene_file(tmp_path):
     assert proc.returncode == 2 and "failed to load" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_help_params_lists_every_parameter_per_effect_with_default_range_and_meaning():
+    """``--help-params`` prints the scene's own parameters (with the comment beside each in its class),
+    those every scene has, and each effect's as its module declares them, marked on or off; exit 0
+    without running. A bad --set beside it is refused as usual."""
+    from dataclasses import fields
+
+    from tmps.effects.bodies import RigidBodies
+    from tmps.scene import SceneParams
+
+    done = run_cli("bed_protection", "--help-params")
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    assert "effect bodies (tmps.effects.bodies): on in this scene" in out
+    assert "effect turbulence (tmps.effects.turbulence): off in this scene" in out
+    for q in RigidBodies.parameters:  # name, default, range and help from the effect's own module
+        line = next(ln for ln in out.splitlines() if ln.split()[:1] == [q.name])
+        assert str(q.default) in line and q.allowed() in line and q.help in line, line
+    assert "side of the square blocks [m]" in out and "FlumeParams (tmps.flume.build)" in out
+    listed = {ln.split()[0] for ln in out.splitlines() if ln.startswith("  ")}
+    assert {f.name for f in fields(SceneParams)} <= listed  # every parameter every scene has
+    assert "Starting on arch" not in done.stdout + done.stderr  # nothing ran: Taichi was never initialised
+    bad = run_cli("bed_protection", "--help-params", "--set", "block_size=-1")
+    assert bad.returncode == 2 and "block_size" in bad.stderr
+
+
 def test_help():
     proc = run_cli("--help")
     assert proc.returncode == 0
@@ -91,6 +119,7 @@ def test_help():
         assert flag in proc.stdout
 
 
+@pytest.mark.slow  # a flume with its video, stopped
 def test_ctrl_c_leaves_a_playable_video_and_an_interrupted_summary(tmp_path):
     cmd = [sys.executable, "-m", "tmps", str(SCENES / "dam_break.py"), "--set", "l0=0.01", "--set", "fps=200",
            "--set", "frame_width=320", "--t-end", "5", "--out", str(tmp_path)]

@@ -178,6 +178,25 @@ def checkpoints(tmp_path_factory):
     return folder
 
 
+def data_near(path, offset: int) -> int:
+    """The first offset at or after ``offset`` from which 16 bytes lie in one array's stored bytes of
+    the zip archive ``path``: damage there is damage to the checkpoint itself, not to a local header's
+    zip64 extra field, which a reader ignores (the file then still loads whole, and may be resumed)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as archive:
+        spans = []
+        raw = path.read_bytes()
+        for info in archive.infolist():
+            start = info.header_offset + 30 + int.from_bytes(raw[info.header_offset + 26:info.header_offset + 28], "little") \
+                + int.from_bytes(raw[info.header_offset + 28:info.header_offset + 30], "little")
+            spans.append((start, start + info.compress_size))
+    for start, end in spans:
+        if end - start >= 32 and offset < end - 16:
+            return max(offset, start)
+    raise AssertionError(f"no array of {path} reaches past byte {offset}")
+
+
 def checkpoint_cases(tmp_path, checkpoints):
     good = checkpoints / "hydrostatic" / "checkpoint.npz"
     data = good.read_bytes()
@@ -193,12 +212,12 @@ def checkpoint_cases(tmp_path, checkpoints):
         path = tmp_path / f"noise_{k}.npz"
         path.write_bytes(rng.integers(0, 256, 1000 * (k + 1), dtype=np.uint8).tobytes())
         cases.append(("checkpoint", "random bytes", ["hydrostatic", "--set", "l0=0.02", "--resume", path], path.name))
-    for k, offset in enumerate((100, len(data) // 2, len(data) - 100)):
+    for k, offset in enumerate((100, data_near(good, len(data) // 2), len(data) - 100)):
         path = tmp_path / f"flipped_{k}.npz"
         damaged = bytearray(data)
-        damaged[offset:offset + 16] = bytes(16)
+        damaged[offset:offset + 16] = bytes(b ^ 0xFF for b in damaged[offset:offset + 16])  # zeroes could fall on zeroes
         path.write_bytes(bytes(damaged))
-        cases.append(("checkpoint", "16 bytes zeroed", ["hydrostatic", "--set", "l0=0.02", "--resume", path], path.name))
+        cases.append(("checkpoint", "16 bytes inverted", ["hydrostatic", "--set", "l0=0.02", "--resume", path], path.name))
     with np.load(good) as npz:
         arrays = {k: npz[k] for k in npz.files}
     old = tmp_path / "old_version.npz"
@@ -303,6 +322,7 @@ def test_sigterm_while_the_run_starts_is_exit_143_without_a_traceback(tmp_path, 
         assert err.strip().splitlines()[-1] == "tmps: dam_break: stopped by SIGTERM before the run began", err
 
 
+@pytest.mark.slow  # three runs and a resume
 def test_a_full_disk_is_one_clear_error_and_the_run_resumes_with_space(tmp_path):
     whole, full = tmp_path / "whole", tmp_path / "full"
     args = ("dam_break", "--set", "l0=0.02", "--fp64", "--t-end", "0.5", "--checkpoint-every", "0.05")  # 960 px frames

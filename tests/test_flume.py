@@ -110,19 +110,22 @@ BAD_FLUME = [
 
 @pytest.mark.parametrize("args, message", BAD_FLUME, ids=[b[1] for b in BAD_FLUME])
 def test_bad_flume_parameters(args, message, tmp_path):
-    proc = run_cli(SCENES / "plunging.py", *args, "--out", tmp_path / "out")
+    """The flume's own checks, with the crest searched (the fixed-bed crest's checks: test_bodies.py)."""
+    proc = run_cli(SCENES / "plunging.py", "--set", "tailwater_set_by=controller", *args, "--out", tmp_path / "out")
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # 1.2 s of the coarse flume
 def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_path):
     done = run_cli(SCENES / "plunging.py", "--set", "l0=0.01", "--set", "average_time=0.5", "--t-end", "1.2",
                    "--no-video", "--out", tmp_path)
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     probes = summary["probes"]
-    assert probes["phase_reached"] == "spin-up" and probes["averaged"] and probes["steady"] is False
+    assert probes["phase_reached"] == "settling" and probes["averaged"] and probes["steady"] is False  # the fixed-bed crest: no search
+    assert probes["controller"] == "fixed-bed crest, held" and probes["crest_m"] == pytest.approx(0.037804)  # no hold yet
     assert 0.9 * 0.5 - 0.02 <= probes["average_window_s"] <= 0.5 + 0.02  # the run's last average_time
     assert probes["average_from_s"] == pytest.approx(1.2 - probes["average_window_s"], abs=0.011)
     profile = np.genfromtxt(tmp_path / "profile.csv", delimiter=",", names=True)
@@ -131,6 +134,33 @@ def test_a_run_that_ends_before_its_steady_state_still_writes_its_averages(tmp_p
         assert not bool(npz["steady"]) and np.isfinite(npz["u_m_per_s"]).sum() > 100
     assert (tmp_path / "figure.png").stat().st_size > 10_000
     assert probes["regime"]["verdict"] in regime.STATES
+
+
+def test_the_fixed_bed_crest_starts_frozen_and_its_hold_ignores_the_start_up():
+    """With the fixed-bed crest the controller has nothing to search: frozen at t = 0 at the crest of
+    tmps/data/fixed_bed_crests.csv, and the hold's first interval, ending at first_control (8 s),
+    averages only the hold_interval (2 s) before it: a start-up 5 cm too deep before 6 s moves
+    nothing, a pool 3 mm too shallow after it raises the crest by hold_gain times 3 mm."""
+    from tmps.flume.build import FIXED_BED_FIRST_HOLD
+    from tmps.flume.tailwater import TailwaterController, fixed_bed_crest
+
+    p = load_scene(SCENES / "plunging.py", []).params
+    crest = p.crest_guess()
+    assert p.fixed_bed_crest and crest == pytest.approx(fixed_bed_crest(0.1092))
+    assert p.first_control == FIXED_BED_FIRST_HOLD == 8.0 and p.hold_interval == 2.0
+    for shallow, moved in ((0.0, False), (0.003, True)):
+        controller = TailwaterController(p, crest, p.h_out)
+        assert controller.frozen and controller.settled and controller.t_frozen == 0.0
+        got = None
+        for k in range(801):  # samples every 0.01 s to 8 s
+            t = 0.01 * k
+            depth = p.h_out + 0.05 if t < 6.0 else p.h_out - shallow
+            got = controller.hold(t, depth) or got
+        assert len(controller.log) == 1 and controller.log[-1][0] == pytest.approx(8.0)
+        assert controller.log[-1][-1] == "hold" and controller.hold_errors == [pytest.approx(shallow, abs=1e-9)]
+        assert (got is not None) == moved
+        if moved:
+            assert got == pytest.approx(crest + p.hold_gain * shallow)
 
 
 @pytest.mark.slow  # two tailwater levels at l0 = 10 mm: minutes

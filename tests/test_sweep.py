@@ -3,6 +3,8 @@ points already done, and the same points on a Dask cluster the test starts on lo
 import csv
 import json
 
+import pytest
+
 from conftest import SCENES, run_module
 
 BASE = ["--set", "l0=0.02", "--set", "t_end=0.02"]
@@ -13,6 +15,7 @@ def rows_of(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow  # four runs of the sweep
 def test_a_local_sweep_reports_its_failing_point_and_a_rerun_skips_the_done_ones(tmp_path):
     args = [SCENES / "hydrostatic.py", "--grid", "depth=0.1,0.15,-1", *BASE, "--jobs", "2", "--out", tmp_path,
             "--plot", "bed_pressure_Pa"]

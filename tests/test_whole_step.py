@@ -49,6 +49,7 @@ def test_one_launch_equals_the_stages_launched_one_by_one(scene_file, settings, 
     assert solver.ledger() == staged_solver.ledger()
 
 
+@pytest.mark.slow  # two flumes compiled and stepped
 def test_lists_that_outgrow_their_width_inside_the_second_launch_grow_as_in_the_stages():
     """When a list outgrows the lists inside ``_rebuild_and_finish``, the host grows them and the step
     goes on stage by stage: the same state, bit for bit, and the same growths as the stages."""

@@ -39,6 +39,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("scene", nargs="?", help="a packaged scene by name (e.g. plunging; see --list) or the path to a "
                     "scene file (e.g. scenes/dam_break.py or your own)")
     ap.add_argument("--list", action="store_true", help="list the packaged scenes and exit")
+    ap.add_argument("--help-params", action="store_true", help="list every parameter of the scene that --set may "
+                    "change, the scene's own and each effect's, with its default, range and meaning, and exit")
     ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
                     help="override a scene parameter (repeatable); unknown names are an error")
     ap.add_argument("--arch", choices=["cpu", "cuda", "vulkan"], default="cpu", help="Taichi backend (default cpu)")
@@ -102,6 +104,64 @@ def list_scenes() -> None:
         print(f"{name:{width}s}  {catalogue.summary(path)}")
 
 
+def field_notes(cls) -> dict:
+    """A dataclass's own fields and the comment beside each in its source (comment lines right below
+    a field continue its note): name -> note."""
+    import inspect
+    import re
+
+    try:
+        lines = inspect.getsource(cls).splitlines()
+    except (OSError, TypeError):
+        return {}
+    notes, last = {}, None
+    for line in lines:
+        field = re.match(r"^    (\w+)\s*:[^#]*?(?:#\s*(.*))?$", line)
+        if field and not line.lstrip().startswith("#"):
+            last = field.group(1)
+            notes[last] = (field.group(2) or "").strip()
+        elif last and re.match(r"^    #", line):
+            notes[last] = (notes[last] + " " + line.strip()[1:].strip()).strip()
+        elif line.strip():
+            last = None
+    return notes
+
+
+def print_parameters(scene_arg, assignments) -> None:
+    """Every parameter of the scene, grouped: the scene's own (by the class that declares it), those
+    every scene has, and each effect's (marked where these parameters switch the effect on)."""
+    from dataclasses import MISSING, fields
+    import inspect
+
+    from tmps.scene import EFFECTS, CoreParams, SceneParams, load_scene, load_scene_module
+
+    module = load_scene_module(scene_arg)
+    scene = load_scene(scene_arg, assignments)
+    values = {f.name: (f.default if f.default is not MISSING else None) for f in fields(module.Params)}
+    on = set(scene.effect_names)
+    print(f"{scene.name}: its parameters (--set name=value; default, allowed range, meaning)")
+    groups = [(cls, field_notes(cls)) for cls in module.Params.__mro__
+              if isinstance(cls, type) and issubclass(cls, CoreParams) and cls is not SceneParams]
+    declared = set()
+    for cls, notes in groups:
+        own = [name for name in notes if name in values and name not in declared]
+        if not own:
+            continue
+        source = Path(inspect.getsourcefile(cls)).name if cls is module.Params else cls.__module__
+        print(f"\n{'every scene' if cls is CoreParams else cls.__name__} ({source})")
+        for name in own:
+            declared.add(name)
+            print(f"  {name:26s} {values[name]!s:14s} {notes[name]}")
+    for effect in EFFECTS:
+        if not effect.parameters:
+            continue
+        state = "on in this scene" if effect.name in on else "off in this scene"
+        print(f"\neffect {effect.name} ({effect.__module__}): {state}")
+        for q in effect.parameters:
+            allowed = q.allowed() if q.type is not bool else "true or false"
+            print(f"  {q.name:26s} {values.get(q.name, q.default)!s:14s} {allowed}: {q.help}")
+
+
 def end_with_parent() -> None:
     """With ``TMPS_END_WITH_PARENT=<pid>`` (a sweep's points, started by process pid): SIGHUP to
     this process when that one dies (Linux's parent-death signal, which may come once for each of
@@ -143,6 +203,13 @@ def _main(argv, requests: list) -> int:
         return EXIT_BAD_INPUT
     if args.list:
         list_scenes()
+        return 0
+    if args.help_params and args.scene is not None:
+        try:
+            print_parameters(args.scene, args.assignments)
+        except InputError as exc:
+            print(f"tmps: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         return 0
     if args.scene is None:
         print("tmps: error: give a scene (a packaged scene's name or a scene file; python -m tmps --list)", file=sys.stderr)

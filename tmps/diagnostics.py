@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 
+from tmps.errors import StopSimulation
 from tmps.geometry import first_inside
 from tmps.kinds import Kind
-from tmps.simulation import StopSimulation
 
 DIAGNOSTIC_STEPS = 20
 

@@ -5,6 +5,17 @@ class InputError(ValueError):
     """Bad user input: a parameter out of range, an unknown name, a missing or malformed scene file."""
 
 
+class StopSimulation(Exception):
+    """Raised by a callback to end the run; ``reason`` goes to the summary. ``finished=True`` marks a
+    normal end before t_end (e.g. a steady state averaged), anything else a failure."""
+
+    def __init__(self, reason: str, details: dict = None, finished: bool = False):
+        super().__init__(reason)
+        self.reason = reason
+        self.details = details or {}
+        self.finished = finished
+
+
 class OutputError(OSError):
     """An output that could not be written (a full disk, a file size limit, a folder made read-only),
     naming the file and the cause. The file it would have replaced is left as it was."""

@@ -29,7 +29,7 @@ import threading
 import time
 
 from tmps import faults
-from tmps.errors import OutputError
+from tmps.errors import OutputError, StopSimulation  # noqa: F401 (StopSimulation: the loop's, raised by callbacks)
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 REPEATS_IGNORED = ("SIGHUP",)  # the parent-death signal (tmps.cli.end_with_parent) comes once per thread of the parent
@@ -67,17 +67,6 @@ def stop_requests(requests: list):
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-
-
-class StopSimulation(Exception):
-    """Raised by a callback to end the run; ``reason`` goes to the summary. ``finished=True`` marks a
-    normal end before t_end (e.g. a steady state averaged), anything else a failure."""
-
-    def __init__(self, reason: str, details: dict = None, finished: bool = False):
-        super().__init__(reason)
-        self.reason = reason
-        self.details = details or {}
-        self.finished = finished
 
 
 class StepInterval:

@@ -177,10 +177,11 @@ class Solver:
         """The sum over the steps so far of the fluid particles each step moved."""
         return self.fluid_steps.total
 
-    # ---- interaction terms, each for one pair (i, j) with 0 < r < r_e ----
+    # ---- interaction terms, each for one pair (i, j) with 0 < r < r_e: public, so that an effect that
+    # answers the water (the rigid bodies' reactions, tmps/effects/bodies.py) sums the very same terms ----
 
     @ti.func
-    def _number_density_term(self, i, j, rij, r, inv_r):
+    def number_density_term(self, i, j, rij, r, inv_r):
         return w(r, inv_r, self.re)  # eq. (10): every kind counts, dummies included
 
     @ti.func
@@ -190,7 +191,7 @@ class Solver:
         return self.c2 * (rho - self.rho0)
 
     @ti.func
-    def _laplacian_term(self, i, j, rij, r, inv_r):
+    def laplacian_term(self, i, j, rij, r, inv_r):
         # walls have zero velocity (no-slip), or take no part (free slip); dummies take no part (not summed)
         weight = w(r, inv_r, self.re)
         if ti.static(self.free_slip):
@@ -201,7 +202,7 @@ class Solver:
         return term
 
     @ti.func
-    def _pressure_gradient_term(self, i, j, rij, r, inv_r):
+    def pressure_gradient_term(self, i, j, rij, r, inv_r):
         # dummies only complete number density (not summed)
         return (self.particles[j].p + self.particles[i].p) * w_grad(r, inv_r, self.re) * inv_r * inv_r * rij  # eq. (3), before its coefficient
 
@@ -220,7 +221,7 @@ class Solver:
         if ti.static(self.viscosity):
             for i in range(self.state.n_live[None]):
                 if self.particles[i].kind == FLUID:
-                    lap = self.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._laplacian_term,
+                    lap = self.grid.neighbour_sum_without_dummies(lists, self.particles, i, self.laplacian_term,
                                                                   ti.math.vec2(0.0))
                     if ti.static(not self.viscous_pairs):
                         self.acc[i] = self.nu * self.lap_coeff * lap
@@ -252,7 +253,7 @@ class Solver:
         for i in range(count):
             kind = self.particles[i].kind
             if kind != DUMMY and kind != VACANT:
-                n = self.grid.neighbour_sum(lists, self.particles, i, self._number_density_term, 0.0)
+                n = self.grid.neighbour_sum(lists, self.particles, i, self.number_density_term, 0.0)
                 self.particles[i].n = n
                 self.particles[i].p = ti.max(self.pressure_of(n), 0.0)
 
@@ -262,7 +263,7 @@ class Solver:
         for i in range(count):
             if self.particles[i].kind == FLUID:
                 grad = self.grid.neighbour_sum_without_dummies(lists, self.particles, i,
-                                                               self._pressure_gradient_term, ti.math.vec2(0.0))
+                                                               self.pressure_gradient_term, ti.math.vec2(0.0))
                 self.acc[i] = self.grad_coeff * grad / self.rho0
         moved = 0.0
         fluid = 0  # fluid particles moved

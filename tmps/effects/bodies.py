@@ -1,5 +1,7 @@
 """Rigid bodies that the flow moves: blocks (rectangles) and discs, with contact between them and
-with the fixed solids.
+with the fixed solids. A scene builds the record with ``RigidBodies.from_params(p, bodies, obstacles,
+hold)``, adds its particles with ``record.place(particles)`` and names the record among its
+effects; its log and release hook are probes (tmps/probes/bodies.py).
 
 The coupling is the passively moving solid of Koshizuka, Nobe & Oka (1998) in the explicit form of
 DualSPHysics' floating bodies (after Monaghan, Kos & Issa 2003): a body is a set of particles on the
@@ -18,17 +20,10 @@ x = X + R(theta) offset, with velocity V + omega x (x - X), so that the body kee
 (to round-off). Mass and moment of inertia come from its lattice nodes and density (every node of
 the shape, the deeper ones that need no particle included).
 
-Contact: a normal spring-dashpot with Coulomb friction and a tangential spring for sticking
-(Cundall & Strack 1979), on the bodies' geometric shapes (a block's corners and edge midpoints
-against the other shape, a disc's nearest point), against each other and against the scene's fixed solids (boxes).
-The normal stiffness gives the stated allowed overlap (``overlap`` l0) under ten times the
-heaviest body's weight in air: k_n = 10 M_max g / (overlap l0) per unit width (g = 9.81 m/s^2 if
-the scene has no gravity); k_t = 2/7 k_n; the damping gives the restitution coefficient e of a
-head-on impact (ratio zeta = -ln e / sqrt(pi^2 + ln^2 e) of the critical damping). Contact is
-sub-stepped inside the fluid's dt, with at most a twentieth of the lightest body's contact period
-2 pi sqrt(M_min / k_n) per sub-step. A contact sticks while its tangential force is below mu times
-its normal force, and slides at mu times it otherwise. Because contact acts on the shapes, not on
-particles, friction and overlap do not depend on the particle spacing.
+Contact (tmps/contact.py): a spring-dashpot with Coulomb friction on the bodies' shapes
+(tmps/shapes.py), against each other and against the scene's fixed solids (boxes), sub-stepped
+inside the fluid's dt. Because contact acts on the shapes, not on particles, friction and overlap
+do not depend on the particle spacing.
 
 Pressure in the joints: a block laid on the bed, or against another block, has no water particles
 between its face and the other solid, so the particles alone would press it down with the whole
@@ -53,137 +48,26 @@ and a body on its bed turns such spikes into hops (contact pushes back, nothing 
 A scene may hold the bodies (``hold=True``) until ``release`` (the flume does, until the tailwater is
 set and the flow steady), so that what moves them is the flow being judged, not the start-up.
 """
-from collections import deque
 from dataclasses import dataclass, replace
 import math
+import typing
 
 import numpy as np
 import taichi as ti
 
+from tmps.contact import Contact, cross, rotate, spin
 from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.errors import require
-from tmps.geometry import ParticleSet, chebyshev_depth
+from tmps.geometry import ParticleSet, dummy_layers_for
 from tmps.kinds import Kind
-from tmps.output.files import write_csv
-from tmps.probes import Probe
+from tmps.shapes import RECTANGLE, Body, box_body, overlap
 from tmps.weights import w
 
 FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.VACANT)
-RECTANGLE, DISC = 0, 1
-SHAPES = ("rectangle", "disc")
-LOAD_FACTOR = 10.0  # the allowed overlap holds under this many times the heaviest body's weight
-VERTICES = 8  # a rectangle's contact points: corners and edge midpoints (two blocks side by side at one height touch at their edges' midpoints, not at corners)
-SUBSTEPS_PER_PERIOD = 20  # contact sub-steps per contact period, at least
-G_REFERENCE = 9.81  # for the stiffness where the scene has no gravity [m/s^2]
 MOUTH = 0.5  # the share of a face, at each end, whose water gives the pressure at that corner (a joint's mouth)
 JOINT_REACH = 0.5  # a face within this many l0 of another solid is closed (no water particle fits there): water only in its joints
-FIRST_MOTION = 0.1  # a body has begun to move once its centre is this fraction of its size from its start
-APPROACH_WINDOW = 1.0  # the flow over a held body is averaged over this long before the release [s]
-MOVED = 0.5  # a body has moved once its centre is this fraction of its size from its start
-CREEP_WINDOW = 1.0  # a body's creep: how fast its distance from where it was released grew over the
-# observation's last this long [m/s]
 
-
-@dataclass(frozen=True)
-class Body:
-    """A rigid body: a rectangle (``width`` x ``height``) or a disc (``radius``), of ``density``,
-    centred at (x, y) and turned by ``angle`` (radians, anticlockwise)."""
-
-    shape: str
-    density: float  # [kg/m^3]
-    x: float  # centre [m]
-    y: float
-    width: float = 0.0  # rectangle [m]
-    height: float = 0.0
-    radius: float = 0.0  # disc [m]
-    angle: float = 0.0  # [rad]
-    u: float = 0.0  # initial velocity [m/s]
-    v: float = 0.0
-    omega: float = 0.0  # initial angular velocity [rad/s]
-
-    def check(self, l0: float, name: str = "body") -> None:
-        require(self.shape in SHAPES, f"{name} shape", self.shape, "must be rectangle or disc")
-        require(math.isfinite(self.density) and self.density > 0, f"{name} density", self.density,
-                "must be > 0 kg/m^3")
-        for label, value in (("x", self.x), ("y", self.y), ("angle", self.angle), ("u", self.u), ("v", self.v),
-                             ("omega", self.omega)):
-            require(math.isfinite(value), f"{name} {label}", value, "must be a finite number")
-        if self.shape == "rectangle":
-            for label, size in (("width", self.width), ("height", self.height)):
-                require(math.isfinite(size) and size >= 2 * l0 - 1e-12, f"{name} {label}", size,
-                        f"must be at least 2 l0 = {2 * l0:g} m")
-                cells = size / l0
-                require(abs(cells - round(cells)) < 1e-6, f"{name} {label}", size,
-                        f"must be a whole number of particle spacings (l0 = {l0:g} m)")
-        else:
-            require(math.isfinite(self.radius) and self.radius >= l0 - 1e-12, f"{name} radius", self.radius,
-                    f"must be at least l0 = {l0:g} m (a disc at least 2 l0 across)")
-
-    @property
-    def half(self) -> tuple:
-        """Half sizes of the shape's bounding box in the body's frame [m]."""
-        return (0.5 * self.width, 0.5 * self.height) if self.shape == "rectangle" else (self.radius, self.radius)
-
-    def nodes(self, l0: float):
-        """The lattice nodes of the shape in the body's frame, and each node's Chebyshev depth from
-        the outside (1 on the outer layer)."""
-        if self.shape == "rectangle":
-            cols, rows = int(round(self.width / l0)), int(round(self.height / l0))
-            i, j = np.meshgrid(np.arange(cols), np.arange(rows), indexing="ij")
-            offsets = np.stack([(i + 0.5) * l0 - 0.5 * cols * l0, (j + 0.5) * l0 - 0.5 * rows * l0], -1)
-            depth = np.minimum(np.minimum(i + 1, cols - i), np.minimum(j + 1, rows - j))
-            return offsets.reshape(-1, 2), depth.ravel()
-        n = int(math.ceil(self.radius / l0))
-        i, j = np.meshgrid(np.arange(-n, n), np.arange(-n, n), indexing="ij")
-        centres = np.stack([(i + 0.5) * l0, (j + 0.5) * l0], -1)
-        inside = np.hypot(centres[..., 0], centres[..., 1]) < self.radius
-        depth = chebyshev_depth(inside, open_edges=True)  # the grid is the disc's bounding box
-        return centres[inside], depth[inside]
-
-    @property
-    def size(self) -> float:
-        """The body's least extent: a rectangle's shorter side, a disc's diameter [m]."""
-        return min(self.width, self.height) if self.shape == "rectangle" else 2.0 * self.radius
-
-    def rotation(self) -> np.ndarray:
-        c, s = math.cos(self.angle), math.sin(self.angle)
-        return np.array([[c, -s], [s, c]])
-
-    def corners(self) -> np.ndarray:
-        hx, hy = self.half
-        return np.array([self.x, self.y]) + np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ self.rotation().T
-
-    def contains(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """Points strictly inside the shape grown by ``margin``."""
-        local = (np.asarray(points, float) - [self.x, self.y]) @ self.rotation()
-        if self.shape == "disc":
-            return np.hypot(local[:, 0], local[:, 1]) < self.radius + margin
-        hx, hy = self.half
-        return (np.abs(local[:, 0]) < hx + margin) & (np.abs(local[:, 1]) < hy + margin)
-
-
-def _overlap(a: Body, b: Body, tolerance: float) -> bool:
-    """True if the two shapes overlap by more than ``tolerance`` (touching is allowed)."""
-    if a.shape == "disc" and b.shape == "disc":
-        return math.hypot(a.x - b.x, a.y - b.y) < a.radius + b.radius - tolerance
-    if a.shape == "disc" or b.shape == "disc":
-        disc, rect = (a, b) if a.shape == "disc" else (b, a)
-        local = (np.array([disc.x, disc.y]) - [rect.x, rect.y]) @ rect.rotation()
-        hx, hy = rect.half
-        nearest = np.clip(local, [-hx, -hy], [hx, hy])
-        inside = abs(local[0]) < hx and abs(local[1]) < hy
-        return inside or float(np.hypot(*(local - nearest))) < disc.radius - tolerance
-    for first, second in ((a, b), (b, a)):  # separating axes: the edges' normals of both rectangles
-        for axis in first.rotation().T:
-            pa, pb = first.corners() @ axis, second.corners() @ axis
-            if pa.max() <= pb.min() + tolerance or pb.max() <= pa.min() + tolerance:
-                return False
-    return True
-
-
-def box_body(box) -> Body:
-    """A fixed solid (tmps.geometry.Box) as a rectangle, for the contact tests."""
-    return Body("rectangle", 1.0, 0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1), box.width, box.height)
+__all__ = ["Body", "RigidBodies", "RigidBodiesRuntime"]
 
 
 @dataclass(frozen=True)
@@ -213,6 +97,47 @@ class RigidBodies(Effect):
     overlap: float = 0.01
     force_time: float = 0.0
     hold: bool = False  # held in place until the runtime's release()
+
+    @classmethod
+    def from_params(cls, p, bodies=(), obstacles=(), hold: bool = False) -> typing.Optional["RigidBodies"]:
+        """The record of ``bodies`` (tmps.shapes.Body) in a scene of parameters ``p``: its spacing l0,
+        its dummy layers (from r_e / l0) and the body_* parameters above; ``obstacles`` (tmps.geometry
+        Box) are the fixed solids they touch, ``hold`` keeps them in place until the runtime's
+        ``release``. None without bodies (a scene's parameters alone name none). Bad bodies (too
+        small, of no density, overlapping a solid or each other) are an InputError naming the body."""
+        bodies = tuple(bodies)
+        if not bodies:
+            return None
+        l0 = p.l0
+        for k, body in enumerate(bodies):
+            body.check(l0, f"body {k}")
+            for box in obstacles:
+                require(not overlap(body, box_body(box), 1e-9 * l0), f"body {k}", body, f"overlaps a fixed solid ({box})")
+            for other in range(k):
+                require(not overlap(body, bodies[other], 1e-9 * l0), f"body {k}", body, f"overlaps body {other}")
+        return cls(bodies=bodies, obstacles=tuple(obstacles), l0=l0, layers=1 + dummy_layers_for(p.re_over_l0),
+                   hold=hold, **{q.field: getattr(p, q.name) for q in cls.parameters})
+
+    def place(self, particles: ParticleSet):
+        """The scene's ``particles`` with each body's particles appended and the water in the way
+        removed; the record with its first particle id; how many water particles were removed."""
+        fluid = (particles.kinds == Kind.FLUID) | (particles.kinds == Kind.INFLOW)
+        keep = np.ones(len(particles), bool)
+        positions, kinds, velocities = [], [], []
+        for body in self.bodies:
+            offsets, body_kinds = self.particles_of(body)
+            world = np.array([body.x, body.y]) + offsets @ body.rotation().T
+            keep &= ~(fluid & body.contains(particles.positions, margin=0.25 * self.l0))
+            positions.append(world)
+            kinds.append(body_kinds)
+            arm = world - [body.x, body.y]
+            velocities.append(np.stack([body.u - body.omega * arm[:, 1], body.v + body.omega * arm[:, 0]], -1))
+        removed = int(np.count_nonzero(~keep))
+        base = int(np.count_nonzero(keep))
+        out = ParticleSet(np.concatenate([particles.positions[keep]] + positions),
+                          np.concatenate([particles.velocities[keep]] + velocities),
+                          np.concatenate([particles.kinds[keep]] + kinds).astype(np.int32))
+        return out, replace(self, first_id=base), removed
 
     def grid_options(self) -> dict:
         return {"moving_walls": True}  # the bodies' WALL and DUMMY particles move: the lists must see it
@@ -261,62 +186,12 @@ class RigidBodies(Effect):
         return m * len(offsets), m * float(np.sum(offsets ** 2) + len(offsets) * self.l0 ** 2 / 6.0)
 
 
-def place_bodies(particles, bodies, obstacles, p, dummy_layers: int, hold: bool = False):
-    """The scene's particles with each body's particles appended and the fluid in the way removed,
-    the RigidBodies record, and how many fluid particles were removed. Bad bodies (too small, of no
-    density, overlapping a solid or each other) are an InputError naming the body."""
-    l0 = p.l0
-    bodies = tuple(bodies)
-    require(len(bodies) > 0, "bodies", bodies, "name at least one body")
-    for k, body in enumerate(bodies):
-        body.check(l0, f"body {k}")
-        for box in obstacles:
-            require(not _overlap(body, box_body(box), 1e-9 * l0), f"body {k}", body,
-                    f"overlaps a fixed solid ({box})")
-        for other in range(k):
-            require(not _overlap(body, bodies[other], 1e-9 * l0), f"body {k}", body, f"overlaps body {other}")
-    fluid = (particles.kinds == Kind.FLUID) | (particles.kinds == Kind.INFLOW)
-    keep = np.ones(len(particles), bool)
-    record = RigidBodies(bodies=bodies, obstacles=tuple(obstacles), first_id=0, l0=l0, layers=1 + dummy_layers,
-                         friction=p.body_friction, restitution=p.body_restitution, overlap=p.body_overlap,
-                         force_time=p.body_force_time, hold=hold)
-    positions, kinds, velocities = [], [], []
-    for body in bodies:
-        offsets, body_kinds = record.particles_of(body)
-        world = np.array([body.x, body.y]) + offsets @ body.rotation().T
-        keep &= ~(fluid & body.contains(particles.positions, margin=0.25 * l0))
-        positions.append(world)
-        kinds.append(body_kinds)
-        arm = world - [body.x, body.y]
-        velocities.append(np.stack([body.u - body.omega * arm[:, 1], body.v + body.omega * arm[:, 0]], -1))
-    removed = int(np.count_nonzero(~keep))
-    base = int(np.count_nonzero(keep))
-    out = ParticleSet(np.concatenate([particles.positions[keep]] + positions),
-                      np.concatenate([particles.velocities[keep]] + velocities),
-                      np.concatenate([particles.kinds[keep]] + kinds).astype(np.int32))
-    return out, replace(record, first_id=base), removed
-
-
-@ti.func
-def _rotate(v, c, s):
-    return ti.math.vec2(c * v.x - s * v.y, s * v.x + c * v.y)
-
-
-@ti.func
-def _cross(a, b):
-    return a.x * b.y - a.y * b.x
-
 
 @ti.func
 def _face_normal(e: ti.template()):
     """The outward normal of a rectangle's face e (from vertex e to e + 1) in the body's frame."""
     return ti.math.vec2(ti.static((0.0, 1.0, 0.0, -1.0)[e]), ti.static((-1.0, 0.0, 1.0, 0.0)[e]))
 
-
-@ti.func
-def _spin(omega, r):
-    """omega x r in the plane."""
-    return ti.math.vec2(-omega * r.y, omega * r.x)
 
 
 @carried_by(RigidBodies)
@@ -327,8 +202,6 @@ class RigidBodiesRuntime(EffectRuntime):
         ph = solver.physics
         bodies = record.bodies
         self.n_bodies = nb = len(bodies)
-        shapes = list(bodies) + [box_body(box) for box in record.obstacles]
-        self.n_shapes = ns = len(shapes)
         offsets, faces, ranges = [], [], np.zeros((max(nb, 1), 2), np.int32)
         for b, body in enumerate(bodies):
             o, _ = record.particles_of(body)
@@ -339,26 +212,14 @@ class RigidBodiesRuntime(EffectRuntime):
         self.n_particles = npart = len(offsets)
         self.first_id = int(record.first_id)
         masses = [record.mass_and_inertia(body) for body in bodies]
-        self.masses = np.array([m for m, _ in masses])
-        m_max, m_min = float(self.masses.max()), float(self.masses.min())
+        real = solver.state.numpy_real
         g_ref = math.hypot(*solver.g) if solver.gravity else 0.0
-        self.k_n = LOAD_FACTOR * m_max * (g_ref if g_ref > 0 else G_REFERENCE) / (record.overlap * record.l0)
-        self.k_t = 2.0 / 7.0 * self.k_n
-        log_e = math.log(record.restitution)
-        self.zeta = -log_e / math.sqrt(math.pi ** 2 + log_e ** 2)
-        self.h_max = 2.0 * math.pi * math.sqrt(m_min / self.k_n) / SUBSTEPS_PER_PERIOD
-        self.mu = float(record.friction)
+        # the bodies' poses and velocities, with the fixed solids as shapes of infinite mass, and the
+        # contact between them (tmps/contact.py)
+        self.contact = Contact(list(bodies) + [box_body(box) for box in record.obstacles], masses,
+                               record.overlap * record.l0, record.restitution, record.friction, g_ref, real)
         self.force_time = float(record.force_time)
-        # body state, dynamic bodies first, then the fixed solids as shapes of infinite mass
         vec = ti.math.vec2
-        self.x = vec.field(shape=ns)
-        self.theta = ti.field(float, shape=ns)
-        self.v = vec.field(shape=ns)
-        self.omega = ti.field(float, shape=ns)
-        self.inv_mass = ti.field(float, shape=ns)
-        self.inv_inertia = ti.field(float, shape=ns)
-        self.half = vec.field(shape=ns)
-        self.shape = ti.field(ti.i32, shape=ns)
         self.f_fluid = vec.field(shape=nb)  # the water's force of this step: viscous (4) and pressure (3) reactions
         self.t_fluid = ti.field(float, shape=nb)
         self.f_viscous = vec.field(shape=nb)
@@ -371,10 +232,6 @@ class RigidBodiesRuntime(EffectRuntime):
         self.free = ti.field(ti.i32, shape=())  # 0 while held
         self.f_contact = vec.field(shape=nb)  # contact force and torque, the mean over the step's sub-steps
         self.t_contact = ti.field(float, shape=nb)
-        self.f_sub = vec.field(shape=ns)  # contact force and torque of one sub-step
-        self.t_sub = ti.field(float, shape=ns)
-        self.xi = vec.field(shape=(ns, VERTICES, ns))  # tangential springs: (vertex owner, vertex, other shape)
-        self.largest_overlap = ti.field(float, shape=())  # the run's deepest contact [m]
         self.offset = vec.field(shape=max(npart, 1))
         self.owner = ti.field(ti.i32, shape=max(npart, 1))
         self.slot = ti.field(ti.i32, shape=max(npart, 1))  # the particle slot of body particle k
@@ -382,20 +239,8 @@ class RigidBodiesRuntime(EffectRuntime):
         self.faces = ti.field(ti.i32, shape=max(npart, 1))  # bit e: the particle lies on face e of its rectangle
         self.ends = ti.field(ti.i32, shape=max(npart, 1))  # bit 2e (2e + 1): in the end of face e at vertex e (e + 1)
         self._slots_at = None  # the list build the slots were found after
-        self._tables = None  # filled into the fields on first use, after every field of the run is allocated
-        host = {name: np.zeros(ns) for name in ("theta", "omega", "inv_mass", "inv_inertia")}
-        xy, velocity, half, kind = np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros((ns, 2)), np.zeros(ns, np.int32)
-        for k, shape in enumerate(shapes):
-            xy[k], half[k], host["theta"][k] = (shape.x, shape.y), shape.half, shape.angle
-            velocity[k], host["omega"][k] = (shape.u, shape.v), shape.omega
-            kind[k] = SHAPES.index(shape.shape)
-            if k < nb:
-                m, inertia = masses[k]
-                host["inv_mass"][k], host["inv_inertia"][k] = 1.0 / m, 1.0 / inertia
-        real = solver.state.numpy_real
-        self._tables = {"x": xy.astype(real), "v": velocity.astype(real), "half": half.astype(real), "shape": kind,
-                        "range": ranges, "free": np.array(0 if record.hold else 1, np.int32),
-                        **{name: values.astype(real) for name, values in host.items()}}
+        # filled into the fields on first use, after every field of the run is allocated
+        self._tables = {"range": ranges, "free": np.array(0 if record.hold else 1, np.int32)}
         if npart:
             self._tables.update(offset=offsets.astype(real), owner=record.owners(),
                                 faces=np.concatenate([m for m, _ in faces]).astype(np.int32),
@@ -426,6 +271,7 @@ class RigidBodiesRuntime(EffectRuntime):
 
     def _load(self) -> None:
         """The bodies' tables and initial poses into their fields, once."""
+        self.contact.load()
         if self._tables is not None:
             for name, values in self._tables.items():
                 if name == "free":
@@ -457,7 +303,7 @@ class RigidBodiesRuntime(EffectRuntime):
     def _pressure_term(self, i, j, rij, r, inv_r):
         term = ti.math.vec2(0.0)
         if self.particles[j].kind == FLUID:
-            term = self.solver._pressure_gradient_term(i, j, rij, r, inv_r)
+            term = self.solver.pressure_gradient_term(i, j, rij, r, inv_r)
         return term
 
     @ti.func
@@ -486,7 +332,7 @@ class RigidBodiesRuntime(EffectRuntime):
         for k in range(ti.select(go, self.n_particles, 0)):
             b = self.owner[k]
             forces[b] += self.force[k]
-            torques[b] += _cross(self.particles[self.slot[k]].x - self.x[b], self.force[k])
+            torques[b] += cross(self.particles[self.slot[k]].x - self.contact.x[b], self.force[k])
 
     # ---- in the step: inside the solver's one-launch step (in_step), or as kernels of their own ----
 
@@ -538,13 +384,13 @@ class RigidBodiesRuntime(EffectRuntime):
     def _inside_other(self, b, q):
         """True if point q lies inside a shape other than body b."""
         inside = False
-        for s in range(self.n_shapes):
-            if s != b and (q - self.x[s]).norm() <= self.half[s].norm():  # inside its bounding circle
-                if self.shape[s] == RECTANGLE:
-                    into, _, _ = self._into_rectangle(q, s)
+        for s in range(self.contact.n_shapes):
+            if s != b and (q - self.contact.x[s]).norm() <= self.contact.half[s].norm():  # inside its bounding circle
+                if self.contact.shape[s] == RECTANGLE:
+                    into, _, _ = self.contact.into_rectangle(q, s)
                     if into:
                         inside = True
-                elif (q - self.x[s]).norm() < self.half[s].x:
+                elif (q - self.contact.x[s]).norm() < self.contact.half[s].x:
                     inside = True
         return inside
 
@@ -555,15 +401,15 @@ class RigidBodiesRuntime(EffectRuntime):
         ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
         for b in range(ti.select(go, self.n_bodies, 0)):
             f, torque = ti.math.vec2(0.0), 0.0
-            if self.shape[b] == RECTANGLE:
+            if self.contact.shape[b] == RECTANGLE:
                 p = ti.Vector([0.0, 0.0, 0.0, 0.0])
                 known = ti.Vector([0, 0, 0, 0])
                 corner = ti.Matrix([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
                 closed = ti.Vector([0, 0, 0, 0])  # faces: vertex v to v + 1
-                co, sn = ti.cos(self.theta[b]), ti.sin(self.theta[b])
+                co, sn = ti.cos(self.contact.theta[b]), ti.sin(self.contact.theta[b])
                 for e in ti.static(range(4)):
-                    a, c = self._corner(b, e), self._corner(b, (e + 1) % 4)
-                    normal = _rotate(_face_normal(e), co, sn)
+                    a, c = self.contact.corner(b, e), self.contact.corner(b, (e + 1) % 4)
+                    normal = rotate(_face_normal(e), co, sn)
                     if self._inside_other(b, 0.5 * (a + c) + self.joint_reach * normal):
                         closed[e] = 1
                 # the water's pressure reaction (3) on each end of each face: row 2e the end at vertex e,
@@ -578,7 +424,7 @@ class RigidBodiesRuntime(EffectRuntime):
                             end_force[h, 1] += self.force[k].y
                             end_count[h] += 1
                 for v in ti.static(range(4)):
-                    x = self._corner(b, v)
+                    x = self.contact.corner(b, v)
                     corner[v, 0], corner[v, 1] = x.x, x.y
                 for v in ti.static(range(4)):
                     # a corner on an open face the water touches takes the mean pressure of that face's
@@ -587,8 +433,8 @@ class RigidBodiesRuntime(EffectRuntime):
                     for e, h in ti.static(((v, 2 * v), ((v + 3) % 4, 2 * ((v + 3) % 4) + 1))):
                         push = ti.math.vec2(end_force[h, 0], end_force[h, 1])
                         if closed[e] == 0 and push.norm() > 0.0:
-                            a, c = self._corner(b, e), self._corner(b, (e + 1) % 4)
-                            normal = _rotate(_face_normal(e), co, sn)
+                            a, c = self.contact.corner(b, e), self.contact.corner(b, (e + 1) % 4)
+                            normal = rotate(_face_normal(e), co, sn)
                             x = ti.math.vec2(corner[v, 0], corner[v, 1])
                             middle = x + MOUTH * (0.5 * (a + c) - x)  # the end's middle
                             length = end_count[h] * self.record.l0  # the end's particles' share of the face
@@ -612,13 +458,13 @@ class RigidBodiesRuntime(EffectRuntime):
                         pa, pc = ti.max(p[a], 0.0), ti.max(p[c], 0.0)
                         xa = ti.math.vec2(corner[a, 0], corner[a, 1])
                         xc = ti.math.vec2(corner[c, 0], corner[c, 1])
-                        normal = _rotate(_face_normal(e), co, sn)
+                        normal = rotate(_face_normal(e), co, sn)
                         force = -(xc - xa).norm() * 0.5 * (pa + pc) * normal
                         at = 0.5
                         if pa + pc > 0.0:
                             at = (pa + 2.0 * pc) / (3.0 * (pa + pc))  # the centre of a linear pressure
                         f += force
-                        torque += _cross(xa + at * (xc - xa) - self.x[b], force)
+                        torque += cross(xa + at * (xc - xa) - self.contact.x[b], force)
             self.f_joints[b] = f
             self.t_joints[b] = torque
             self.f_fluid[b] += f
@@ -630,121 +476,11 @@ class RigidBodiesRuntime(EffectRuntime):
     # ---- contact and the bodies' motion ----
 
     @ti.func
-    def _velocity_at(self, s, p):
-        v = ti.math.vec2(0.0)
-        if s < self.n_bodies:
-            v = self.v[s] + _spin(self.omega[s], p - self.x[s])
-        return v
-
-    @ti.func
-    def _apply(self, a, c, vertex, p, n, depth, h):
-        """The contact force at point p between shape a (pushed along +n) and shape c, of overlap ``depth``."""
-        ti.atomic_max(self.largest_overlap[None], depth)
-        v_rel = self._velocity_at(a, p) - self._velocity_at(c, p)
-        m_a = ti.select(a < self.n_bodies, 1.0 / ti.max(self.inv_mass[a], 1e-30), 1e30)
-        m_c = ti.select(c < self.n_bodies, 1.0 / ti.max(self.inv_mass[c], 1e-30), 1e30)
-        m_eff = m_a * m_c / (m_a + m_c)
-        vn = v_rel.dot(n)
-        fn = ti.max(self.k_n * depth - 2.0 * self.zeta * ti.sqrt(m_eff * self.k_n) * vn, 0.0)
-        vt = v_rel - vn * n
-        xi = self.xi[a, vertex, c] + h * vt
-        xi -= xi.dot(n) * n
-        ct = 2.0 * self.zeta * ti.sqrt(m_eff * self.k_t)
-        ft = -self.k_t * xi - ct * vt
-        limit = self.mu * fn
-        if ft.norm() > limit:  # sliding: the spring stretched to where it holds mu fn
-            ft = ft * (limit / ft.norm())
-            xi = -ft / self.k_t
-        self.xi[a, vertex, c] = xi
-        f = fn * n + ft
-        self.f_sub[a] += f
-        self.t_sub[a] += _cross(p - self.x[a], f)
-        self.f_sub[c] -= f
-        self.t_sub[c] -= _cross(p - self.x[c], f)
-
-    @ti.func
-    def _vertex(self, s, vertex):
-        """A rectangle's contact points: its corners (0-3), then its edges' midpoints (4-7)."""
-        p = self._corner(s, vertex % 4)
-        if vertex >= 4:
-            p = 0.5 * (p + self._corner(s, (vertex + 1) % 4))
-        return p
-
-    @ti.func
-    def _corner(self, s, vertex):
-        signs = ti.math.vec2(ti.select(vertex == 1 or vertex == 2, 1.0, -1.0), ti.select(vertex >= 2, 1.0, -1.0))
-        c, sn = ti.cos(self.theta[s]), ti.sin(self.theta[s])
-        return self.x[s] + _rotate(signs * self.half[s], c, sn)
-
-    @ti.func
-    def _into_rectangle(self, p, c):
-        """(inside, depth, outward normal) of point p against rectangle c: the nearest face."""
-        co, sn = ti.cos(self.theta[c]), ti.sin(self.theta[c])
-        q = _rotate(p - self.x[c], co, -sn)
-        hx, hy = self.half[c].x, self.half[c].y
-        dx, dy = hx - ti.abs(q.x), hy - ti.abs(q.y)
-        inside = (dx > 0.0) & (dy > 0.0)
-        local = ti.math.vec2(ti.select(q.x >= 0.0, 1.0, -1.0), 0.0)
-        depth = dx
-        if dy < dx:
-            local = ti.math.vec2(0.0, ti.select(q.y >= 0.0, 1.0, -1.0))
-            depth = dy
-        return inside, depth, _rotate(local, co, sn)
-
-    @ti.func
-    def _contacts(self, h):
-        for s in range(self.n_shapes):
-            self.f_sub[s] = ti.math.vec2(0.0)
-            self.t_sub[s] = 0.0
-        for a in range(self.n_shapes):
-            for c in range(self.n_shapes):
-                apart = (self.x[a] - self.x[c]).norm() > self.half[a].norm() + self.half[c].norm()  # bounding circles
-                if a != c and (a < self.n_bodies or c < self.n_bodies) and apart:
-                    for vertex in ti.static(range(VERTICES)):
-                        self.xi[a, vertex, c] = ti.math.vec2(0.0)
-                elif a != c and (a < self.n_bodies or c < self.n_bodies):
-                    if self.shape[a] == RECTANGLE and self.shape[c] == RECTANGLE:
-                        for vertex in range(VERTICES):
-                            p = self._vertex(a, vertex)
-                            inside, depth, n = self._into_rectangle(p, c)
-                            if inside:
-                                self._apply(a, c, vertex, p, n, depth, h)
-                            else:
-                                self.xi[a, vertex, c] = ti.math.vec2(0.0)
-                    elif self.shape[a] == DISC and self.shape[c] == RECTANGLE:
-                        centre, radius = self.x[a], self.half[a].x
-                        co, sn = ti.cos(self.theta[c]), ti.sin(self.theta[c])
-                        q = _rotate(centre - self.x[c], co, -sn)
-                        nearest = ti.math.clamp(q, -self.half[c], self.half[c])
-                        d = q - nearest
-                        dist = d.norm()
-                        depth = radius - dist
-                        n = ti.math.vec2(0.0)
-                        if dist > 0.0:
-                            n = _rotate(d / dist, co, sn)
-                        else:  # the centre inside the rectangle
-                            inside, face, n = self._into_rectangle(centre, c)
-                            depth = radius + face
-                        if depth > 0.0:
-                            self._apply(a, c, 0, centre - radius * n, n, depth, h)
-                        else:
-                            self.xi[a, 0, c] = ti.math.vec2(0.0)
-                    elif self.shape[a] == DISC and self.shape[c] == DISC and a < c:
-                        d = self.x[a] - self.x[c]
-                        dist = d.norm()
-                        depth = self.half[a].x + self.half[c].x - dist
-                        if depth > 0.0 and dist > 0.0:
-                            n = d / dist
-                            self._apply(a, c, 0, self.x[c] + (self.half[c].x - 0.5 * depth) * n, n, depth, h)
-                        else:
-                            self.xi[a, 0, c] = ti.math.vec2(0.0)
-
-    @ti.func
     def _advance(self, go):
         """The bodies' motion over the step just taken, in sub-steps of at most h_max: contact
         forces, then V, omega, X, theta by symplectic Euler; the contact force's mean over them."""
         dt = self.solver.dt_field[None]
-        n_sub = ti.max(1, ti.cast(ti.ceil(dt / self.h_max), ti.i32))
+        n_sub = ti.max(1, ti.cast(ti.ceil(dt / self.contact.h_max), ti.i32))
         h = dt / n_sub
         keep = 0.0  # the share of the force's average that stays from the step before
         if ti.static(self.force_time > 0):
@@ -759,17 +495,17 @@ class RigidBodiesRuntime(EffectRuntime):
             self.t_contact[b] = 0.0
         ti.loop_config(serialize=True)
         for _ in range(ti.select(go, n_sub, 0)):
-            self._contacts(h)
+            self.contact.forces(h)
             for b in range(self.n_bodies):
-                acc = (self.f_moving[b] + self.f_sub[b]) * self.inv_mass[b] + ti.math.vec2(self.g)
+                acc = (self.f_moving[b] + self.contact.f_sub[b]) * self.contact.inv_mass[b] + ti.math.vec2(self.g)
                 if self.free[None] == 0:  # held: the forces are measured, the body stays
-                    acc, self.v[b], self.omega[b] = ti.math.vec2(0.0), ti.math.vec2(0.0), 0.0
-                self.v[b] += h * acc
-                self.omega[b] += h * (self.t_moving[b] + self.t_sub[b]) * self.inv_inertia[b] * self.free[None]
-                self.x[b] += h * self.v[b]
-                self.theta[b] += h * self.omega[b]
-                self.f_contact[b] += self.f_sub[b] / n_sub
-                self.t_contact[b] += self.t_sub[b] / n_sub
+                    acc, self.contact.v[b], self.contact.omega[b] = ti.math.vec2(0.0), ti.math.vec2(0.0), 0.0
+                self.contact.v[b] += h * acc
+                self.contact.omega[b] += h * (self.t_moving[b] + self.contact.t_sub[b]) * self.contact.inv_inertia[b] * self.free[None]
+                self.contact.x[b] += h * self.contact.v[b]
+                self.contact.theta[b] += h * self.contact.omega[b]
+                self.f_contact[b] += self.contact.f_sub[b] / n_sub
+                self.t_contact[b] += self.contact.t_sub[b] / n_sub
 
     @ti.func
     def _place(self, go):
@@ -779,9 +515,9 @@ class RigidBodiesRuntime(EffectRuntime):
         ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
         for k in range(ti.select(go, self.n_particles, 0)):
             b, i = self.owner[k], self.slot[k]
-            r = _rotate(self.offset[k], ti.cos(self.theta[b]), ti.sin(self.theta[b]))
-            self.particles[i].x = self.x[b] + r
-            self.particles[i].v = self.v[b] + _spin(self.omega[b], r)
+            r = rotate(self.offset[k], ti.cos(self.contact.theta[b]), ti.sin(self.contact.theta[b]))
+            self.particles[i].x = self.contact.x[b] + r
+            self.particles[i].v = self.contact.v[b] + spin(self.contact.omega[b], r)
             ti.atomic_max(moved, self.solver.grid.move_of(self.particles, i))
         return moved
 
@@ -803,17 +539,17 @@ class RigidBodiesRuntime(EffectRuntime):
         """Each body's pose, velocity and the forces of the last step, as numpy arrays."""
         self._load()
         nb = self.n_bodies
-        return {"x": self.x.to_numpy()[:nb], "theta": self.theta.to_numpy()[:nb], "v": self.v.to_numpy()[:nb],
-                "omega": self.omega.to_numpy()[:nb], "f_fluid": self.f_fluid.to_numpy(),
+        return {"x": self.contact.x.to_numpy()[:nb], "theta": self.contact.theta.to_numpy()[:nb], "v": self.contact.v.to_numpy()[:nb],
+                "omega": self.contact.omega.to_numpy()[:nb], "f_fluid": self.f_fluid.to_numpy(),
                 "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
                 "t_contact": self.t_contact.to_numpy(), "f_joints": self.f_joints.to_numpy()}
 
     def export_state(self) -> dict:
         self._load()
-        return {"x": self.x.to_numpy(), "theta": self.theta.to_numpy(), "v": self.v.to_numpy(),
-                "omega": self.omega.to_numpy(), "xi": self.xi.to_numpy(), "f_fluid": self.f_fluid.to_numpy(),
+        return {"x": self.contact.x.to_numpy(), "theta": self.contact.theta.to_numpy(), "v": self.contact.v.to_numpy(),
+                "omega": self.contact.omega.to_numpy(), "xi": self.contact.xi.to_numpy(), "f_fluid": self.f_fluid.to_numpy(),
                 "t_fluid": self.t_fluid.to_numpy(), "f_contact": self.f_contact.to_numpy(),
-                "t_contact": self.t_contact.to_numpy(), "largest_overlap": np.array(self.largest_overlap[None]),
+                "t_contact": self.t_contact.to_numpy(), "largest_overlap": np.array(self.contact.largest_overlap[None]),
                 "f_joints": self.f_joints.to_numpy(), "t_joints": self.t_joints.to_numpy(),
                 "f_moving": self.f_moving.to_numpy(), "t_moving": self.t_moving.to_numpy(), "free": np.array(self.free[None]),
                 "released_at": np.array(np.nan if self.released_at is None else self.released_at)}
@@ -822,10 +558,11 @@ class RigidBodiesRuntime(EffectRuntime):
         self._load()
         if not data:
             return
-        for name in ("x", "theta", "v", "omega", "xi", "f_fluid", "t_fluid", "f_contact", "t_contact", "f_joints",
-                     "t_joints", "f_moving", "t_moving"):
+        for name in ("x", "theta", "v", "omega", "xi"):
+            getattr(self.contact, name).from_numpy(np.asarray(data[name]))
+        for name in ("f_fluid", "t_fluid", "f_contact", "t_contact", "f_joints", "t_joints", "f_moving", "t_moving"):
             getattr(self, name).from_numpy(np.asarray(data[name]))
-        self.largest_overlap[None] = float(data["largest_overlap"])
+        self.contact.largest_overlap[None] = float(data["largest_overlap"])
         self.free[None] = int(data["free"])
         released = float(data["released_at"])
         self.released_at = None if math.isnan(released) else released
@@ -833,218 +570,8 @@ class RigidBodiesRuntime(EffectRuntime):
 
     def figures(self) -> dict:
         s = self.state()
-        return {"bodies_count": self.n_bodies, "bodies_contact_stiffness_N_per_m2": self.k_n,
-                "bodies_contact_substep_max_s": self.h_max,
-                "bodies_largest_overlap_over_l0": float(self.largest_overlap[None]) / self.record.l0,
+        return {"bodies_count": self.n_bodies, "bodies_contact_stiffness_N_per_m2": self.contact.k_n,
+                "bodies_contact_substep_max_s": self.contact.h_max,
+                "bodies_largest_overlap_over_l0": float(self.contact.largest_overlap[None]) / self.record.l0,
                 "bodies_final_x_m": s["x"].tolist(), "bodies_final_theta_rad": s["theta"].tolist()}
 
-
-NOT_OBSERVED = "not observed: the blocks were held to the end"
-
-
-def verdict(moved: int, count: int, released: bool = True) -> str:
-    """The apron's verdict: "apron held" if no block moved, "apron failed" if half of them or more
-    moved, else "N of M blocks moved"; NOT_OBSERVED if the blocks were never released."""
-    if not released:
-        return NOT_OBSERVED
-    if moved == 0:
-        return "apron held"
-    if 2 * moved >= count:
-        return "apron failed"
-    return f"{moved} of {count} blocks moved"
-
-
-def creep_rate(times: np.ndarray, distances: np.ndarray, window: float = CREEP_WINDOW):
-    """How fast a body's distance from where it was released grew over the last ``window`` s of
-    ``times`` [m/s] (negative: it came back); None if fewer than ``window`` s were observed."""
-    if len(times) < 2 or times[-1] - times[0] < window - 1e-9:
-        return None
-    k = int(np.searchsorted(times, times[-1] - window - 1e-9))
-    return float((distances[-1] - distances[k]) / (times[-1] - times[k]))
-
-
-def time_to_move(per_body: list):
-    """At each unmoved body's creep, the soonest one of them would reach MOVED of its size: (id,
-    seconds), or (None, None) if none creeps away."""
-    soon = [((MOVED * b["size_m"] - b["displacement_m"]) / b["creep_m_per_s"], b["id"]) for b in per_body
-            if not b["moved"] and b["creep_m_per_s"] is not None and b["creep_m_per_s"] > 0]
-    if not soon:
-        return None, None
-    seconds, body = min(soon)
-    return body, max(seconds, 0.0)
-
-
-def release_bodies(sim, t: float) -> None:
-    """Let the scene's held bodies move from time t on (a hook for the flume's observation)."""
-    runtime = sim.solver.runtime(RigidBodies.name)
-    if runtime is not None:
-        runtime.release(t)
-
-
-class ReleaseAt(Probe):
-    """Releases the scene's held bodies at time ``t`` [s] (a body laid on the floor of a tank waits
-    there while the water's pressure settles)."""
-
-    def __init__(self, t: float, interval: float = 0.01):
-        self.t, self.interval = t, interval
-
-    def __call__(self, sim) -> None:
-        self.sample(sim, None)
-
-    def sample(self, sim, snap) -> None:
-        if sim.solver.time >= self.t - 1e-12:
-            release_bodies(sim, sim.solver.time)
-
-    def write(self, out_dir) -> dict:
-        return {}
-
-
-class BodyLog(Probe):
-    """The scene's bodies, every ``interval`` s: each body's pose, velocity, the water's force (and
-    the part of it in the joints) and the contact force, written to ``bodies.csv``. In the summary,
-    per body its start, end, displacement, whether it moved (its centre more than MOVED of its size
-    from where it was released) and when it began to move (more than FIRST_MOTION of its size, or
-    turned by more than FIRST_MOTION rad), in seconds after the release; how fast it still crept over
-    the observation's last CREEP_WINDOW s; the verdict, and which unmoved body would at its creep
-    move soonest, and in how long (the verdict covers the observation only: a row still creeping is
-    on its way).
-
-    With ``approach`` (held bodies), also the flow that meets each body while it is held: the mean
-    speed of the water in a layer one body size deep above it, over the last APPROACH_WINDOW s before
-    the release (a fixed bed of the same shape), in the summary as ``approach_speed_m_per_s``."""
-
-    def __init__(self, interval: float = 0.01, approach: bool = False):
-        self.interval = interval
-        self.approach = approach
-        self.rows = []  # (t, body, x, y, theta, u, v, omega, fluid fx, fy, contact fx, fy, joints fx, fy)
-        self.shapes = ()  # the scene's Body records
-        self.released_at = None
-        self.speeds = deque()  # (t, per body the mean water speed above it) while held
-        self.approach_speed = None  # per body, frozen at the release
-
-    def __call__(self, sim) -> None:
-        if self.approach and self.approach_speed is None:
-            self.sample(sim, sim.snapshot())
-        else:
-            self.sample(sim, None)  # the bodies' state only: no snapshot of the particles
-
-    def sample(self, sim, snap) -> None:
-        runtime = sim.solver.runtime(RigidBodies.name)
-        self.shapes = runtime.record.bodies
-        s = runtime.state()
-        t = sim.solver.time
-        if snap is not None and runtime.released_at is None:
-            self.speeds.append((t, self.speeds_above(snap, s["x"])))
-            while self.speeds and self.speeds[0][0] < t - APPROACH_WINDOW - 1e-9:
-                self.speeds.popleft()
-        if runtime.released_at is not None and self.released_at is None and self.speeds:
-            self.approach_speed = np.nanmean(np.array([v for _, v in self.speeds]), axis=0).tolist()
-        self.released_at = runtime.released_at
-        for b in range(runtime.n_bodies):
-            self.rows.append((t, b, *s["x"][b], s["theta"][b], *s["v"][b], s["omega"][b], *s["f_fluid"][b],
-                              *s["f_contact"][b], *s["f_joints"][b]))
-
-    def speeds_above(self, snap, centres) -> np.ndarray:
-        """Per body, the mean speed of the water in the layer one body size deep above it (NaN: dry)."""
-        water = snap["kind"] == Kind.FLUID
-        x, v = snap["x"][water].astype(float), snap["v"][water].astype(float)
-        speed = np.hypot(v[:, 0], v[:, 1])
-        out = np.full(len(self.shapes), np.nan)
-        for b, body in enumerate(self.shapes):
-            hx, hy = body.half
-            cx, cy = centres[b]
-            above = (np.abs(x[:, 0] - cx) <= hx) & (x[:, 1] > cy + hy) & (x[:, 1] <= cy + hy + body.size)
-            if above.any():
-                out[b] = speed[above].mean()
-        return out
-
-    def write(self, out_dir) -> dict:
-        header = ["t_s", "id", "x_m", "y_m", "theta_rad", "u_m_per_s", "v_m_per_s", "omega_rad_per_s",
-                  "fluid_fx_N_per_m", "fluid_fy_N_per_m", "contact_fx_N_per_m", "contact_fy_N_per_m",
-                  "joints_fx_N_per_m", "joints_fy_N_per_m"]
-        write_csv(out_dir / "bodies.csv", header, [(f"{r[0]:.5f}", r[1], *(f"{v:.6g}" for v in r[2:])) for r in self.rows])
-        if not self.rows:
-            return {}
-        rows = np.array(self.rows, float)
-        released = self.released_at
-        per_body = []
-        for b in np.unique(rows[:, 1]).astype(int):
-            mine = rows[rows[:, 1] == b]
-            after = mine[mine[:, 0] >= released] if released is not None else mine[:0]
-            start = after[0] if len(after) else mine[0]
-            shift = np.hypot(*(mine[:, 2:4] - start[2:4]).T)
-            turn = np.abs(mine[:, 4] - start[4])
-            size = self.shapes[b].size
-            away = np.hypot(*(after[:, 2:4] - start[2:4]).T)  # from where it was released, since then
-            began = np.nonzero((after[:, 0] >= 0) & ((away > FIRST_MOTION * size)
-                                                    | (np.abs(after[:, 4] - start[4]) > FIRST_MOTION)))[0]
-            per_body.append({"id": int(b), "size_m": size, "start_m": start[2:4].tolist(), "end_m": mine[-1, 2:4].tolist(),
-                             "theta_end_rad": float(mine[-1, 4]), "displacement_m": float(shift[-1]),
-                             "largest_displacement_m": float(shift.max()), "largest_turn_rad": float(turn.max()),
-                             "moved": bool(shift.max() > MOVED * size),
-                             "t_first_motion_s": float(after[began[0], 0] - released) if len(began) else None,
-                             "creep_m_per_s": creep_rate(after[:, 0], away),
-                             "approach_speed_m_per_s": (self.approach_speed[b] if self.approach_speed is not None
-                                                        else None)})
-        moved = sum(b["moved"] for b in per_body)
-        self.figure(out_dir / "bodies.png", rows)
-        first = [b for b in per_body if b["t_first_motion_s"] is not None]
-        first = min(first, key=lambda b: b["t_first_motion_s"]) if first else None
-        judged = verdict(moved, len(per_body), released is not None)
-        next_id, next_s = time_to_move(per_body)
-        creeps = [b["creep_m_per_s"] for b in per_body if b["creep_m_per_s"] is not None]
-        return {"bodies": {"count": len(per_body), "moved": moved, "verdict": judged,
-                           "largest_creep_m_per_s": max(creeps) if creeps else None,
-                           "next_to_move": next_id, "next_to_move_in_s": next_s,
-                           "released_at_s": released, "observed_s": float(rows[-1, 0] - released) if released is not None else 0.0,
-                           "first_to_move": first["id"] if first else None,
-                           "t_first_motion_s": first["t_first_motion_s"] if first else None,
-                           "rule": f"moved: centre more than {MOVED:g} of the block's size from where it was released; "
-                                   f"first motion: {FIRST_MOTION:g} of its size or {FIRST_MOTION:g} rad; failed: half "
-                                   f"the blocks or more moved; creep: the rate over the last {CREEP_WINDOW:g} s, "
-                                   f"and next_to_move the unmoved block that at its creep would move soonest",
-                           "blocks": per_body}}
-
-    def outlines(self) -> list:
-        """Each body's outline (corners [m]) at the release and at the end, for the flume's figure."""
-        if not self.rows:
-            return []
-        rows = np.array(self.rows, float)
-        t0 = self.released_at if self.released_at is not None else rows[0, 0]
-        out = []
-        for b, body in enumerate(self.shapes):
-            mine = rows[rows[:, 1] == b]
-            start = mine[np.searchsorted(mine[:, 0], t0 - 1e-12)] if t0 <= mine[-1, 0] else mine[-1]
-            poses = [replace(body, x=float(r[2]), y=float(r[3]), angle=float(r[4])) for r in (start, mine[-1])]
-            out.append(tuple(pose.corners() if pose.shape == "rectangle" else _circle(pose) for pose in poses))
-        return out
-
-    def figure(self, path, rows) -> None:
-        """Each body's displacement from where it was released against time."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        t0 = self.released_at if self.released_at is not None else rows[0, 0]
-        fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-        for b, body in enumerate(self.shapes):
-            mine = rows[(rows[:, 1] == b) & (rows[:, 0] >= t0 - 1e-12)]
-            if len(mine):
-                shift = np.hypot(*(mine[:, 2:4] - mine[0, 2:4]).T)
-                ax.plot(mine[:, 0] - t0, 100 * shift, lw=1, label=f"block {b} (x = {100 * body.x:.1f} cm)")
-        size = min(body.size for body in self.shapes)
-        ax.axhline(100 * MOVED * size, color="0.3", ls="--", lw=1, label=f"moved: {MOVED:g} of its size")
-        ax.axhline(100 * FIRST_MOTION * size, color="0.6", ls=":", lw=1, label=f"first motion: {FIRST_MOTION:g} of its size")
-        ax.set_xlabel("time after the release [s]")
-        ax.set_ylabel("displacement of the centre [cm]")
-        ax.set_title("bodies: displacement from their place at the release", fontsize=10)
-        if len(self.shapes) <= 20:
-            ax.legend(fontsize=7, ncol=2, loc="upper left")
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-
-
-def _circle(body: Body, points: int = 24) -> np.ndarray:
-    a = np.linspace(0, 2 * np.pi, points, endpoint=False)
-    return np.stack([body.x + body.radius * np.cos(a), body.y + body.radius * np.sin(a)], -1)

@@ -19,7 +19,7 @@ import numpy as np
 import taichi as ti
 
 from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
-from tmps.errors import require
+from tmps.errors import StopSimulation, require
 
 COEFFICIENTS = {"acoustic": 0.3, "flow": 0.2, "viscous": 0.125, "body_force": 0.25}
 LIMITS = tuple(COEFFICIENTS)
@@ -150,8 +150,6 @@ class TimeStepGuardRuntime(EffectRuntime):
 
     def check(self, sim) -> None:
         """Stop the run if the guard's verdict was a broken limit."""
-        from tmps.simulation import StopSimulation
-
         failed, step, which, allowed, speed, acceleration = (float(v) for v in self.failure.to_numpy())
         if not failed:
             return

@@ -14,18 +14,22 @@ import typing
 import numpy as np
 
 from tmps.effects import Inflow, Outflow
-from tmps.effects.bodies import BodyLog, ReleaseAt, place_bodies, release_bodies
+from tmps.effects.bodies import RigidBodies
 from tmps.errors import require
 from tmps.flume.approach import ApproachProfile
+from tmps.flume.apron import ApronLog
 from tmps.flume.gauges import Gauges
 from tmps.flume.monitor import FlumeMonitor
-from tmps.flume.tailwater import crest_for
+from tmps.flume.tailwater import crest_for, fixed_bed_crest
 from tmps.geometry import Box, ParticleSet, lattice_particles
 from tmps.kinds import Kind
+from tmps.probes.bodies import ReleaseAt, release_bodies
 from tmps.scene import Physics, Scene, SceneParams
 
 
 FLUME_GAUGES_X = (0.10, 0.30, 0.60)  # water-level gauges every flume has, with one at the station [m]
+TAILWATER_SET_BY = ("controller", "fixed_bed_crest")
+FIXED_BED_FIRST_HOLD = 8.0  # with the fixed-bed crest, the hold's first interval ends then [s]
 
 
 @dataclass(frozen=True)
@@ -43,16 +47,21 @@ class FlumeParams(SceneParams):
     weir_thickness: typing.Optional[float] = None  # plate thickness [m], at least 3 l0; None: 4 l0
     h_weir: typing.Optional[float] = None  # fixed crest height [m]; with h_out, the controller's start
     h_out: typing.Optional[float] = None  # target tailwater depth at station_x [m]; None: fixed weir
+    tailwater_set_by: str = "controller"  # how the crest is found for h_out: controller (searched from the weir
+    # equation) or fixed_bed_crest (the crest measured for h_out over the fixed bed, tmps/data/fixed_bed_crests.csv;
+    # then only the hold corrects it)
     h_out_levels: typing.Tuple[float, ...] = ()  # further targets, each held and observed in turn after h_out [m]
     station_x: float = 1.00  # where the tailwater depth is measured [m]
     station_reach: float = 0.10  # the station depth: the mean surface over this reach centred on station_x [m]
-    h_init: typing.Optional[float] = None  # initial still-water depth below the step [m]
+    h_init: typing.Optional[float] = None  # initial still-water depth below the step [m]; None: h_out, or over a
+    # fixed weir crest + 1.5 y_c
     gauges_x: typing.Tuple[float, ...] = ()  # water-level gauges besides those at 10, 30, 60 cm and the station [m]
     probe_points: typing.Tuple[float, ...] = ()  # point probes of u, v, P: x1,y1,x2,y2,... [m]
     wall_height: float = 0.30  # flume side-wall height above the downstream bed [m]
     back_wall_top: typing.Optional[float] = None  # top of the wall behind the inflow zone, above the downstream bed [m]; None: h_step + 2 h_in
     controller: str = "pi"  # "pi": weir-equation start, then PI; "integral": crest += control_gain * error
-    control_start: typing.Optional[float] = None  # controller starts [s]; None: 4 s with "pi", 2 s with "integral"
+    control_start: typing.Optional[float] = None  # controller starts [s]; None: 4 s with "pi", 2 s with "integral",
+    # 8 s with the fixed-bed crest (its hold's first move, once the start-up's surge has passed)
     control_interval: float = 2.0  # controller period [s]
     control_gain: float = 0.6  # "integral": crest change per metre of depth error
     control_kp: float = 0.5  # "pi": crest change per metre of change of the depth error
@@ -94,6 +103,13 @@ class FlumeParams(SceneParams):
                 f"[0.01, {2 * min(self.station_x, self.weir_x - self.station_x):.4g}) m")
         require(self.h_weir is not None or self.h_out is not None, "h_weir", self.h_weir,
                 "give a weir crest height h_weir or a target tailwater depth h_out")
+        require(self.tailwater_set_by in TAILWATER_SET_BY, "tailwater_set_by", self.tailwater_set_by,
+                f"one of {', '.join(TAILWATER_SET_BY)}")
+        if self.fixed_bed_crest:
+            require(self.h_weir is None, "h_weir", self.h_weir,
+                    "with h_out and the fixed-bed crest the crest comes from h_out: give one of them")
+            for target in (self.h_out,) + tuple(self.h_out_levels):
+                fixed_bed_crest(target, self)  # refused outside the measured tailwaters and flume
         if self.h_weir is not None:
             require(self.l0 <= self.h_weir < self.wall_height, "h_weir", self.h_weir,
                     f"the weir crest must be in [l0, wall_height) = [{self.l0}, {self.wall_height}) m")
@@ -112,8 +128,8 @@ class FlumeParams(SceneParams):
         require(not self.h_out_levels or self.h_out is not None, "h_out_levels", self.h_out_levels,
                 "further tailwater targets need a first one, h_out")
         for level in self.h_out_levels:
-            require(crest_for(self, level) < level < self.wall_height, "h_out_levels", level,
-                    f"each target depth must be above its weir crest ({crest_for(self, level):.4g} m) and below "
+            require(self.crest_for_target(level) < level < self.wall_height, "h_out_levels", level,
+                    f"each target depth must be above its weir crest ({self.crest_for_target(level):.4g} m) and below "
                     f"the side walls (wall_height = {self.wall_height} m)")
         if self.h_init is not None:
             require(0 <= self.h_init < self.wall_height, "h_init", self.h_init,
@@ -133,9 +149,14 @@ class FlumeParams(SceneParams):
 
     @property
     def first_control(self) -> float:
-        """When the controller first acts: "pi" lets the start-up transient of the pool pass first."""
+        """When the controller first acts: "pi" lets the start-up transient of the pool pass first. With
+        the fixed-bed crest the crest is right from the start and the hold waits longer: at l0 = 5 mm,
+        with the pool started at the target, the surge of the start-up stood 5.6 mm above it over
+        2-4 s, and a hold that answered it at 4 s swung the pool for 12 s (docs/flume.md)."""
         if self.control_start is not None:
             return self.control_start
+        if self.fixed_bed_crest:
+            return FIXED_BED_FIRST_HOLD
         return 4.0 if self.controller == "pi" else 2.0
 
     @property
@@ -154,9 +175,18 @@ class FlumeParams(SceneParams):
     def critical_depth(self) -> float:
         return (self.q_in**2 / self.g) ** (1.0 / 3.0)
 
+    @property
+    def fixed_bed_crest(self) -> bool:
+        """True if the crest is the one measured for h_out over the fixed bed (not searched, nor given)."""
+        return self.tailwater_set_by == "fixed_bed_crest" and self.h_out is not None
+
+    def crest_for_target(self, target: float) -> float:
+        """The crest a target tailwater starts from: the fixed-bed crest, or the weir equation's."""
+        return fixed_bed_crest(target) if self.fixed_bed_crest else crest_for(self, target)
+
     def crest_guess(self) -> float:
-        """The starting crest for h_out (tailwater.crest_for), or the fixed crest."""
-        return self.h_weir if self.h_out is None else crest_for(self, self.h_out)
+        """The starting crest for h_out (``crest_for_target``), or the fixed crest."""
+        return self.h_weir if self.h_out is None else self.crest_for_target(self.h_out)
 
 
 def weir_plate(p: FlumeParams, wall_thickness: float, crest: float) -> ParticleSet:
@@ -196,7 +226,7 @@ def flume_inflow(p: FlumeParams) -> Inflow:
 
 
 def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None, derived=None) -> Scene:
-    """The flume of ``p``; with ``bodies`` (tmps.effects.bodies.Body), those bodies in it, held
+    """The flume of ``p``; with ``bodies`` (tmps.shapes.Body), those bodies in it, held
     until the observation begins (the tailwater set and the flow steady), or until ``release_at``
     [s] if given, then free. ``derived``: what the scene derived from its own parameters, for the
     summary."""
@@ -233,8 +263,8 @@ def build_flume(p: FlumeParams, name: str, bodies=(), release_at=None, derived=N
     body_effects, removed, body_log, release = (), 0, None, ()
     if bodies:
         weir_wall = Box(p.weir_x, -t, x_outlet, p.wall_height)  # what the bodies touch of the weir (the crest moves)
-        flume, record, removed = place_bodies(flume, bodies, solids + (weir_wall,), p, physics.dummy_layers, hold=True)
-        body_effects, body_log = (record,), BodyLog(approach=True)
+        flume, record, removed = RigidBodies.from_params(p, bodies, solids + (weir_wall,), hold=True).place(flume)
+        body_effects, body_log = (record,), ApronLog(approach=True)
     release = (ReleaseAt(release_at),) if bodies and release_at is not None else ()
     particles = ParticleSet(np.concatenate([flume.positions, plate.positions]),
                             np.concatenate([flume.velocities, plate.velocities]),

@@ -30,6 +30,7 @@ import typing
 
 import numpy as np
 
+from tmps.errors import StopSimulation
 from tmps.flume import regime
 from tmps.flume.figure import flume_figure
 from tmps.flume.measurements import FlumeMeasurements, Sample, Window
@@ -37,7 +38,6 @@ from tmps.flume.tailwater import TailwaterController, WeirPlate
 from tmps.output.files import write_csv, write_npz
 from tmps.probes import Probe
 from tmps.rows import Rows
-from tmps.simulation import StopSimulation
 
 ROLLING_BLOCKS = 10  # the last window of a run that ends unsteady: blocks of average_time / this
 
@@ -102,9 +102,10 @@ class FlumeMonitor(Probe):
         self.controller = TailwaterController(p, crest, p.h_out) if p.h_out is not None else None
         self.targets = list(p.h_out_levels)  # the levels still to come
         self.levels = [Level(target=p.h_out, t_start=0.0)]
-        self.phase = "spin-up" if self.controller is not None else "settling"
-        if self.controller is None:
+        self.phase = "spin-up" if self.controller is not None and not self.controller.frozen else "settling"
+        if self.phase == "settling":  # a fixed weir, or the fixed-bed crest: nothing to search
             self.levels[0].t_frozen = 0.0
+            self.levels[0].settled = self.controller.settled if self.controller is not None else None
         self.next_steady_check = 0.0
         self.series = Rows()  # per sample: SeriesRow's fields, the phase as its index in PHASES
         self.recent = deque(maxlen=ROLLING_BLOCKS)  # the run's last average_time, for a run that ends unsteady
@@ -181,6 +182,9 @@ class FlumeMonitor(Probe):
         self.levels.append(Level(target=target, t_start=t))
         self.weir.move(sim, self.controller.retarget(target, t))
         self.phase = "spin-up"
+        if self.controller.frozen:  # the fixed-bed crest: nothing to search
+            self.phase, self.level.t_frozen, self.level.settled = "settling", t, True
+            self.next_steady_check = t + self.p.steady_window
 
     def steady(self, t) -> bool:
         window = self.p.steady_window
@@ -240,7 +244,8 @@ class FlumeMonitor(Probe):
                   [(f"{r.t:.3f}", r.phase, f"{r.station_depth:.5f}", f"{r.q_inlet:.5f}", f"{r.q_below_step:.5f}",
                     f"{r.q_station:.5f}", f"{r.crest:.5f}") for r in self.series_rows()])
         out = {"phase_reached": self.phase, "q_in_m2s": self.q_in, "q_in_nominal_m2s": p.q_in, "crest_m": self.weir.crest,
-               "controller": "target depth" if self.controller is not None else "fixed weir",
+               "controller": ("fixed weir" if self.controller is None else "fixed-bed crest, held" if p.fixed_bed_crest
+                              else "target depth"),
                "h_out_target_m": level.target, "controller_settled": level.settled,
                "t_crest_frozen_s": level.t_frozen, "t_steady_s": level.t_steady,
                "fluid_displaced_by_weir_moves": self.weir.displaced}

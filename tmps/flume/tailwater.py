@@ -23,6 +23,12 @@ below one (0.5), so that it does not chase its own last move: at l0 = 10 mm a ga
 intervals after the freeze have held the target within the tolerance. The pool keeps adjusting after the freeze (at
 l0 = 10 mm it sank 2-3 mm below the target within 2 s), so without it a level is observed at a
 depth other than the one asked for. ``hold_gain = 0`` fixes the crest at the freeze.
+
+With ``tailwater_set_by = "fixed_bed_crest"`` (the main job's) the crest is known before the run:
+the one measured for the target over the fixed bed of the paper's flume (``fixed_bed_crest``, from
+tmps/data/fixed_bed_crests.csv). The controller then starts frozen and only holds: the hold's first
+interval ends ``first_control`` after the start and averages the ``hold_interval`` before it, so
+that the start-up's first seconds move nothing.
 """
 from dataclasses import replace
 import functools
@@ -95,8 +101,9 @@ def check_fixed_bed_flume(p) -> None:
         same = have == value if isinstance(value, str) else math.isclose(have, value, rel_tol=1e-9, abs_tol=1e-12)
         require(same, name, have,
                 f"the fixed-bed crests are measured for {name} = {value if isinstance(value, str) else f'{value:g}'} "
-                f"only; for this flume measure its crests over the fixed bed (python -m tmps.tools.regimes with "
-                f"the same --set) and give one as h_weir with h_out=none, or the map to tmps.tools.apron --regimes")
+                f"only; for this flume search the crest (tailwater_set_by=controller), or measure its crests over "
+                f"the fixed bed (python -m tmps.tools.regimes with the same --set) and give one as h_weir with "
+                f"h_out=none, or the map to tmps.tools.apron --regimes")
 
 
 def fixed_bed_crest(target: float, p=None) -> float:
@@ -123,6 +130,8 @@ class TailwaterController:
         self.start(target, 0.0)
 
     def start(self, target: float, t: float) -> None:
+        """Control toward ``target`` from time t; with the fixed-bed crest (``p.fixed_bed_crest``) the
+        crest is known: frozen at once, and the hold's first interval ends ``first_control`` after t."""
         self.target, self.t_start = target, t
         self.next_control = t + self.p.first_control
         self.within, self.last_error = 0, None
@@ -130,11 +139,14 @@ class TailwaterController:
         self.depths = []  # (t, depth) in the current control interval
         self.frozen, self.settled, self.t_frozen = False, None, None
         self.hold_errors = []  # of the intervals after the freeze
+        if self.p.fixed_bed_crest:
+            self.frozen, self.settled, self.t_frozen = True, True, t
 
     def retarget(self, target: float, t: float) -> float:
-        """A new target from time t: the crest jumps to the weir equation's for it; returns it."""
+        """A new target from time t: the crest jumps to the one it starts from (the weir equation's,
+        or the fixed-bed crest); returns it."""
         self.start(target, t)
-        self.crest = self.clamp(crest_for(self.p, target))
+        self.crest = self.clamp(self.p.crest_for_target(target))
         return self.crest
 
     def clamp(self, crest: float) -> float:
@@ -197,7 +209,7 @@ class TailwaterController:
         p = self.p
         if not self.frozen or p.hold_gain == 0:
             return None
-        error = self._interval_error(t, depth, p.hold_interval, "hold")
+        error = self._interval_error(t, depth, p.hold_interval, "hold", self.next_control - p.hold_interval)
         if error is None:
             return None
         self.hold_errors.append(error)

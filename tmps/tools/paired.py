@@ -12,6 +12,14 @@ time, minimum and median over the chunks), the median of the chunk-by-chunk rati
 the commit) and whether the two states (positions, velocities, pressure, number density, kinds)
 are the same at the end, and if not, the largest differences of position and velocity. The dam break takes the study's c dt / l0 = 0.3; other scenes their own dt.
 The two trees share this tree's packaged data (``tmps/data``).
+
+    python -m tmps.tools.paired --scenes plunging,bed_protection [--set SCENE:NAME=VALUE ...]
+                                [--warmup 1.0] [--chunks 20] [--steps 200]
+
+compares two scenes of this tree instead, each as a whole run is (its probes on, no video): both
+warm up ``--warmup`` simulated seconds, then take turns chunk by chunk; printed, each one's ns per
+fluid particle-step and the median of the chunk ratios (the second over the first). What the
+second costs beyond the first, its step and its probes together, in one sitting.
 """
 import argparse
 import importlib
@@ -65,7 +73,11 @@ def warmed_solver(package: str, scenes: Path, scene_name: str, l0: float, out: P
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tmps.tools.paired", description=__doc__.splitlines()[0])
-    ap.add_argument("--base", required=True, help="the commit to compare with (any git revision)")
+    ap.add_argument("--base", default=None, help="the commit to compare with (any git revision)")
+    ap.add_argument("--scenes", default=None, help="FIRST,SECOND: two scenes of this tree, as whole runs, instead")
+    ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="SCENE:NAME=VALUE",
+                    help="with --scenes: a parameter of one scene (repeatable)")
+    ap.add_argument("--warmup", type=float, default=1.0, help="with --scenes: simulated seconds before the chunks")
     ap.add_argument("--scene", default="dam_break", help="a scene in scenes/, by name")
     ap.add_argument("--l0", type=float, default=None, help="particle spacing [m] (default: the scene's)")
     ap.add_argument("--chunks", type=int, default=40)
@@ -73,6 +85,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.chunks < 1 or args.steps < 1:
         ap.error("--chunks and --steps must be >= 1")
+    if (args.base is None) == (args.scenes is None):
+        ap.error("give --base REV (two codes) or --scenes FIRST,SECOND (two scenes of this tree)")
+    if args.scenes is not None:
+        return compare_scenes(args)
     from tmps import runtime
     from tmps.scene import load_scene
 
@@ -84,6 +100,50 @@ def main(argv=None) -> int:
         solvers = {"base": warmed_solver(BASE_PACKAGE, scratch / "scenes", args.scene, l0, scratch / "base_run"),
                    "this tree": warmed_solver("tmps", SCENES_DIR, args.scene, l0, scratch / "this_run")}
         compare(solvers, args, l0)
+    return 0
+
+
+def compare_scenes(args) -> int:
+    """Two scenes of this tree as whole runs (probes on), taking turns chunk by chunk."""
+    import taichi as ti
+
+    from tmps import runtime
+    from tmps.runner import Assembly
+    from tmps.scene import load_scene
+
+    names = [n for n in args.scenes.split(",") if n]
+    if len(names) != 2:
+        raise SystemExit("paired: --scenes takes two scene names, FIRST,SECOND")
+    runtime.init("cpu")
+    runs = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            sets = [a.partition(":")[2] for a in args.assignments if a.partition(":")[0] == name]
+            run = Assembly(load_scene(SCENES_DIR / f"{name}.py", sets), Path(tmp) / name, video=False)
+            run.sim.t_end = args.warmup
+            run.sim.run()
+            runs[name] = run
+        wall = {name: [] for name in names}
+        for _ in range(args.chunks):
+            for name, run in runs.items():
+                solver, sim = run.solver, run.sim
+                ti.sync()
+                before, t0 = solver.fluid_particle_steps, time.perf_counter()
+                sim.t_end = solver.time + args.steps * solver.dt
+                sim.run()
+                ti.sync()
+                wall[name].append(1e9 * (time.perf_counter() - t0) / max(solver.fluid_particle_steps - before, 1))
+        first, second = names
+        print(f"{first} against {second}, each a whole run (probes on, no video), after {args.warmup:g} s; "
+              f"{args.chunks} chunks of {args.steps} steps, taking turns; ns per fluid particle-step")
+        print("| scene | fluid particles | wall min | wall median | simulated to [s] |")
+        print("| --- | --- | --- | --- | --- |")
+        for name, run in runs.items():
+            print(f"| {name} | {run.solver.counts()['fluid']} | {min(wall[name]):.1f} | "
+                  f"{statistics.median(wall[name]):.1f} | {run.solver.time:.2f} |")
+        ratios = [b / a for a, b in zip(wall[first], wall[second])]
+        print(f"{second} / {first}, wall time: median of the chunk ratios {statistics.median(ratios):.3f} "
+              f"(quartiles {statistics.quantiles(ratios, n=4)[0]:.3f}-{statistics.quantiles(ratios, n=4)[2]:.3f})")
     return 0
 
 

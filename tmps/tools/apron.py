@@ -193,7 +193,8 @@ def main(argv=None) -> int:
         points = {}
         for level in levels:
             if args.controlled:
-                point = {"h_out": f"{level:g}", "tailwater_set_by": "controller", "t_end": "60"}
+                point = {"h_out": f"{level:g}", "tailwater_set_by": "controller", "hold_gain": "0.5", "release_at": "none",
+                         "t_end": "60"}
             else:
                 if round(level, 4) not in regimes:
                     raise InputError(f"levels = {level:g}: {args.regimes or 'the fixed-bed crests'} have no crest for it; "

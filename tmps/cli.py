@@ -133,21 +133,21 @@ def print_parameters(scene_arg, assignments) -> None:
     from dataclasses import MISSING, fields
     import inspect
 
-    from tmps.scene import EFFECTS, CoreParams, SceneParams, load_scene, load_scene_module
+    from tmps.scene import EFFECTS, CoreParams, SceneParams, load_scene
 
-    module = load_scene_module(scene_arg)
     scene = load_scene(scene_arg, assignments)
-    values = {f.name: (f.default if f.default is not MISSING else None) for f in fields(module.Params)}
+    params_cls = type(scene.params)  # the scene file's Params
+    values = {f.name: (f.default if f.default is not MISSING else None) for f in fields(params_cls)}
     on = set(scene.effect_names)
     print(f"{scene.name}: its parameters (--set name=value; default, allowed range, meaning)")
-    groups = [(cls, field_notes(cls)) for cls in module.Params.__mro__
+    groups = [(cls, field_notes(cls)) for cls in params_cls.__mro__
               if isinstance(cls, type) and issubclass(cls, CoreParams) and cls is not SceneParams]
     declared = set()
     for cls, notes in groups:
         own = [name for name in notes if name in values and name not in declared]
         if not own:
             continue
-        source = Path(inspect.getsourcefile(cls)).name if cls is module.Params else cls.__module__
+        source = Path(inspect.getsourcefile(cls)).name if cls is params_cls else cls.__module__
         print(f"\n{'every scene' if cls is CoreParams else cls.__name__} ({source})")
         for name in own:
             declared.add(name)

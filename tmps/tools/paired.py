@@ -75,8 +75,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tmps.tools.paired", description=__doc__.splitlines()[0])
     ap.add_argument("--base", default=None, help="the commit to compare with (any git revision)")
     ap.add_argument("--scenes", default=None, help="FIRST,SECOND: two scenes of this tree, as whole runs, instead")
-    ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="SCENE:NAME=VALUE",
-                    help="with --scenes: a parameter of one scene (repeatable)")
+    ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="[SCENE:]NAME=VALUE",
+                    help="with --scenes: a parameter of both scenes, or of one as SCENE:NAME=VALUE (repeatable)")
     ap.add_argument("--warmup", type=float, default=1.0, help="with --scenes: simulated seconds before the chunks")
     ap.add_argument("--scene", default="dam_break", help="a scene in scenes/, by name")
     ap.add_argument("--l0", type=float, default=None, help="particle spacing [m] (default: the scene's)")
@@ -110,6 +110,7 @@ def compare_scenes(args) -> int:
     from tmps import runtime
     from tmps.runner import Assembly
     from tmps.scene import load_scene
+    from tmps.tools.scene_times import sets_for
 
     names = [n for n in args.scenes.split(",") if n]
     if len(names) != 2:
@@ -118,7 +119,7 @@ def compare_scenes(args) -> int:
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
-            sets = [a.partition(":")[2] for a in args.assignments if a.partition(":")[0] == name]
+            sets = sets_for(name, args.assignments)
             run = Assembly(load_scene(SCENES_DIR / f"{name}.py", sets), Path(tmp) / name, video=False)
             run.sim.t_end = args.warmup
             run.sim.run()

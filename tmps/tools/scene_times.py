@@ -24,16 +24,25 @@ from tmps import catalogue
 from tmps.output.files import write_csv
 
 
+def sets_for(name: str, assignments) -> list:
+    """The NAME=VALUE assignments for scene ``name``: those given to every scene, and those given to it
+    as ``SCENE:NAME=VALUE``."""
+    out = []
+    for item in assignments:
+        scene, colon, rest = item.partition(":")
+        if not colon or "=" in scene:  # for every scene
+            out.append(item)
+        elif scene == name:
+            out.append(rest)
+    return out
+
+
 def time_scene(name: str, out: Path, video: bool, assignments) -> dict:
     """One scene's run, timed from the command's start to its end."""
     folder = out / name
     command = [sys.executable, "-m", "tmps", name, "--out", str(folder)] + (["--no-video"] if not video else [])
-    for item in assignments:
-        scene, colon, rest = item.partition(":")
-        if not colon or "=" in scene:  # for every scene
-            command += ["--set", item]
-        elif scene == name:
-            command += ["--set", rest]
+    for item in sets_for(name, assignments):
+        command += ["--set", item]
     start = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
     wall = time.perf_counter() - start

@@ -5,6 +5,9 @@ import sys
 
 import pytest
 
+if os.environ.get("PYTEST_XDIST_WORKER"):  # as many workers as cores: one Taichi thread each (and in their runs)
+    os.environ.setdefault("TI_CPU_MAX_NUM_THREADS", "1")
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
 

@@ -11,9 +11,10 @@ import pytest
 
 from conftest import ROOT, SCENES, run_cli
 
-ALL_SCENES = sorted(p for p in SCENES.glob("*.py") if not p.name.startswith("_"))
+# bed_protection runs from the command line in tests/test_vtk.py and tests/test_bed_protection.py
+ALL_SCENES = sorted(p for p in SCENES.glob("*.py") if not p.name.startswith("_") and p.stem != "bed_protection")
 # the bodies' kernels take most of a minute to compile: the scenes with bodies run in the slow tier
-SLOW_SCENES = ("bed_protection", "floating_box")
+SLOW_SCENES = ("floating_box",)
 
 
 @pytest.mark.parametrize("scene", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_SCENES else p

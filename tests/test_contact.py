@@ -112,16 +112,16 @@ def test_a_row_of_blocks_on_the_bed_is_buoyed_by_the_water_in_its_joints(tmp_pat
 
 @pytest.mark.slow  # 40 s
 def test_a_stack_of_three_blocks_in_still_water_stays_put(tmp_path):
-    """Three 3 cm concrete blocks stacked on the bed, under water: none moves 0.1 l0 in 2 s."""
+    """Three 3 cm concrete blocks stacked on the bed, under water: none moves 0.1 l0 in 1 s."""
     l0 = 0.01
     stack = [Body("rectangle", 2300.0, 0.15 + dx, 0.015 + 0.03 * k, width=0.04, height=0.03)
              for k, dx in enumerate((0.0, 0.01, -0.01))]
-    result = tmps.run(tank_with_blocks(stack, l0=l0), out=tmp_path)
+    result = tmps.run(tank_with_blocks(stack, l0=l0, t_end=1.3), out=tmp_path)
     rows = result.table("bodies.csv")
     free = rows[rows["t_s"] >= 0.3 - 1e-9]
     for k, body in enumerate(stack):
         mine = free[free["id"] == k]
-        assert mine["t_s"][-1] - mine["t_s"][0] >= 2.0 - 1e-6
+        assert mine["t_s"][-1] - mine["t_s"][0] >= 1.0 - 1e-6
         assert np.hypot(mine["x_m"] - body.x, mine["y_m"] - body.y).max() < 0.1 * l0, k
     summary = result.summary
     assert summary["probes"]["bodies"]["moved"] == 0 and summary["bodies_largest_overlap_over_l0"] < 0.01

@@ -67,6 +67,15 @@ def test_effects_not_named_compile_no_kernel():
     assert not any("_eddy_viscosity" in name for name in viscous) and any("_eddy_viscosity" in name for name in turbulent)
 
 
+def test_the_pressure_form_and_the_shifting_add_their_passes_only_where_named():
+    plain = launched_kernels("viscosity=false")
+    assert not any("_least" in name or "_shift" in name for name in plain)
+    # in the one-launch step: number density, (3), and the local minimum of P before (3)
+    assert len(neighbour_passes(launched_kernels("viscosity=false", "pressure_gradient=local_minimum"), "_whole_step")) == 3
+    shifted = launched_kernels("viscosity=false", "particle_shifting=true", staged=True)
+    assert len(neighbour_passes(shifted, "_shift_kernel")) == 2  # the concentration's gradient, then the move
+
+
 def test_flags_follow_the_scene():
     plain = Solver(lattice_block_scene(effects=(Gravity(),)))
     viscous = Solver(lattice_block_scene(effects=(Gravity(), Viscosity())))

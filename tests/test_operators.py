@@ -76,3 +76,43 @@ def test_laplacian_of_a_quadratic_field(jitter):
     else:  # single particles are off by O(1) under disorder; the operator stays unbiased on average
         err = np.abs(got[inner].mean(axis=0) - exact) / scale
         assert np.all(err < 0.01), f"relative error of the interior mean {err}"
+
+
+def gradient_on(solver, x, p):
+    """<grad P> of eq. (3) (or of the effect that sets the pairs' pressure) at positions x, pressure p."""
+    load_fields(solver, x, p=p)
+    solver.grid.build_lists(solver.state)
+    for hook in solver.stages.after_pressure:
+        hook()  # the local minimum of each particle's neighbourhood
+    solver.dt_field[None] = 0.0
+    solver._correct(solver.grid.lists)
+    snap = solver.state.snapshot()
+    return snap["x"], solver.acc.to_numpy()[: len(snap["id"])] * solver.physics.rho
+
+
+def test_the_local_minimum_gradient_is_exact_on_the_lattice_and_feels_no_background_pressure():
+    """Koshizuka & Oka (1996)'s (P_j - min P) form, tmps/effects/pressure_gradient.py. On the lattice
+    it gives (3)'s gradient of a linear field exactly. On a lattice jittered by 5% of l0, adding a
+    uniform 10 kPa (the pressure 1 m down) changes (3)'s gradient by its repulsion 2 P sum r w / r^2,
+    which grows with the pressure and is what holds still water's lattice like a solid; the
+    local-minimum form does not change at all (P_j - P^_i is the same)."""
+    from tmps.effects import LocalMinimumGradient
+
+    size, l0 = 0.2, 0.01
+    grad = np.array([3000.0, -9810.0])
+    for name, effects in (("pairs", ()), ("local_minimum", (LocalMinimumGradient(),))):
+        scene = lattice_block_scene(l0=l0, size=size, effects=effects)
+        solver, base = Solver(scene), scene.particles.positions
+        for jitter in (0.0, 0.05):
+            x = base + jitter * l0 * np.random.default_rng(5).uniform(-1, 1, base.shape)
+            p = 3000.0 + x @ grad
+            at, low = gradient_on(solver, x, p)
+            _, high = gradient_on(solver, x, p + 1.0e4)
+            inner = interior(at, size, 3 * l0)
+            low, high = low[inner], high[inner]
+            if jitter == 0.0:
+                assert np.all(np.abs(low - grad).max(axis=0) / np.abs(grad) < 1e-3), name
+            elif name == "pairs":
+                assert np.abs(high - low).mean() > 0.3 * np.abs(grad).max()  # the background's repulsion
+            else:
+                assert np.abs(high - low).max() < 1e-3 * np.abs(grad).max()  # round-off of the larger P

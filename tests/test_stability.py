@@ -16,7 +16,10 @@ from tmps.tools.hardcases import CASES, run_case
 pytestmark = pytest.mark.slow  # the hard cases: flume and tank runs of seconds to minutes
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
+COMMAND_ONLY = {"long_plunging_run": "30 s of the coarse flume: 14 minutes on two slow cores"}  # python -m tmps.tools.hardcases
+
+
+@pytest.mark.parametrize("name", sorted(set(CASES) - set(COMMAND_ONLY)))
 def test_hard_case_stays_stable(name, tmp_path):
     case = CASES[name]
     summary = run_case(name, tmp_path)

@@ -25,6 +25,7 @@ class Diagnostics:
     def __init__(self, physics):
         self.physics = physics
         self.max_speed = 0.0
+        self.last_speeds = (None, None)  # the water's largest and mean speed at the last check
         self.min_n_ratio = math.inf
         self.max_n_ratio = 0.0
         self.speed_limit = physics.c
@@ -71,6 +72,7 @@ class Diagnostics:
         fluid = snap["kind"] == Kind.FLUID
         if fluid.any() and solver.steps > 0:
             self.max_speed = max(self.max_speed, float(np.sqrt(speed2[fluid].max())))  # in the snapshot's precision
+            self.last_speeds = (float(np.sqrt(speed2[fluid].max())), float(np.sqrt(speed2[fluid]).mean()))
             ratio = snap["n"][fluid] / solver.n0
             self.min_n_ratio = min(self.min_n_ratio, float(ratio.min()))
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))
@@ -79,6 +81,7 @@ class Diagnostics:
     def finish(self, sim) -> dict:
         ph = self.physics
         return {"max_speed_m_per_s": self.max_speed,
+                "last_max_speed_m_per_s": self.last_speeds[0], "last_mean_speed_m_per_s": self.last_speeds[1],
                 "max_courant_flow": self.max_speed * ph.dt / ph.l0,
                 "courant_acoustic": ph.courant_acoustic,
                 "min_n_over_n0": self.min_n_ratio if math.isfinite(self.min_n_ratio) else None,

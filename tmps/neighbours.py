@@ -346,6 +346,21 @@ class NeighbourGrid:
         return self._sum_listed(lists, particles, i, lists.dummies_from[i], term, init)
 
     @ti.func
+    def neighbour_min_without_dummies(self, lists: ti.template(), particles: ti.template(), i, value: ti.template(),
+                                      init):
+        """The least of ``init`` and ``value(j)`` over the listed particles j that are not DUMMY with
+        0 < |r_ij| < r_e (as ``neighbour_sum_without_dummies`` visits them)."""
+        least = init
+        xi = particles[i].x
+        for k in range(lists.start[i], lists.dummies_from[i]):
+            j = lists.index[k]
+            rij = self.nearest_image(particles[j].x - xi)
+            r2 = rij.dot(rij)
+            if (r2 > 0.0) & (r2 < self.re2):
+                least = ti.min(least, value(j))
+        return least
+
+    @ti.func
     def _sum_listed(self, lists: ti.template(), particles: ti.template(), i, end, term: ti.template(), init):
         acc = init
         xi = particles[i].x

@@ -22,7 +22,8 @@ from tmps.solver import Solver
 class Progress:
     """Simulated time, steps per second, time left and the phase of a probe that has one (the
     flume's spin-up, settling, averaging): on a terminal one self-overwriting line, else (a log, a
-    notebook) one line every ``LOG_EVERY`` seconds of wall time, so that a long run is never silent."""
+    notebook) one line after the first steps (their wall time is mostly the kernels' compilation), then
+    one every ``LOG_EVERY`` seconds of wall time, so that a long run is never silent."""
 
     LOG_EVERY = 30.0
 
@@ -33,10 +34,16 @@ class Progress:
 
     def initialize(self, sim) -> None:
         self.t0, self.first_step = time.perf_counter(), sim.solver.steps
+        self.announced = False
         self.last = self.t0 if not self.terminal else 0.0
 
     def __call__(self, sim):
         now = time.perf_counter()
+        if not self.terminal and not self.announced and sim.solver.steps > self.first_step:
+            self.announced = True
+            self.stream.write(f"t = {sim.solver.time:.4f} / {sim.t_end:.4f} s | the first steps after {now - self.t0:.1f} s"
+                              " (mostly compiling the kernels)\n")
+            self.stream.flush()
         if now - self.last < self.every and not (self.terminal and sim.done()):
             return
         self.last = now

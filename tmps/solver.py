@@ -98,6 +98,8 @@ class Solver:
         self.dt_field = ti.field(float, shape=())  # the time step of the next step
         self.n_removed = ti.field(ti.i32, shape=())  # water removed by outflow or remove_fluid_near
         self.fluid_steps = DeviceCount()  # fluid particle-steps, counted on the device
+        # static in the kernels: (3)'s pair terms are equal and opposite unless an effect sets the pairs' pressure
+        self.symmetric_pairs = not any(e.sets_pressure_pairs for e in scene.effects)
         self.runtimes = [rt for rt in (e.runtime(self) for e in scene.effects) if rt is not None]
         self.on_predict = self.runtimes_with("predict_particle")
         self.on_corrected = self.runtimes_with("corrected_particle")
@@ -108,6 +110,11 @@ class Solver:
             raise ValueError(f"effects: at most one sets the pair viscosity of (4), not {[rt.name for rt in viscous_pairs]}")
         self.pair_viscosity = viscous_pairs[0] if viscous_pairs else None
         self.viscous_pairs = self.pair_viscosity is not None  # static in the kernels
+        pressure_pairs = self.runtimes_with("pressure_pair")
+        if len(pressure_pairs) > 1:
+            raise ValueError(f"effects: at most one sets the pressure of (3)'s pairs, not {[rt.name for rt in pressure_pairs]}")
+        self.pressure_form = pressure_pairs[0] if pressure_pairs else None
+        assert self.symmetric_pairs == (self.pressure_form is None)
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,
@@ -134,11 +141,14 @@ class Solver:
         if self.guard is not None:
             self.guard.start()
         # lists, number density and pressure of the initial state (eqs. 10, 9) and the effects acting
-        # on the pressure, so that t = 0 has them too
+        # on the pressure, so that t = 0 has them too; not those that run inside the step (in_step:
+        # the bodies' reactions, the local minimum), which every step recomputes before it uses them
+        # and whose staged kernels a one-launch run would otherwise compile for this call alone
         self._rebuild()
         self._density_and_pressure(self.grid.lists)
-        for hook in self.stages.after_pressure:
-            hook()
+        for rt in self.runtimes_with("after_pressure"):
+            if not rt.in_step:
+                rt.after_pressure()
         self._move = 0.0  # the largest move since the build, at the current positions
 
     def runtimes_with(self, hook: str) -> list:
@@ -204,7 +214,10 @@ class Solver:
     @ti.func
     def pressure_gradient_term(self, i, j, rij, r, inv_r):
         # dummies only complete number density (not summed)
-        return (self.particles[j].p + self.particles[i].p) * w_grad(r, inv_r, self.re) * inv_r * inv_r * rij  # eq. (3), before its coefficient
+        if ti.static(self.symmetric_pairs):
+            return (self.particles[j].p + self.particles[i].p) * w_grad(r, inv_r, self.re) * inv_r * inv_r * rij  # eq. (3), before its coefficient
+        else:  # an effect's form of the pair's pressure (tmps/effects/pressure_gradient.py)
+            return self.pressure_form.pressure_pair(i, j) * w_grad(r, inv_r, self.re) * inv_r * inv_r * rij
 
     @ti.func
     def vacate(self, i):

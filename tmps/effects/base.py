@@ -14,6 +14,8 @@ points of ``Solver.step`` (each is None unless the runtime defines it):
   hold, before the prediction (e.g. an eddy viscosity from the velocity gradient);
 - ``pair_viscosity(i, j)``: ``ti.func``, the kinematic viscosity of the pair (i, j) in the
   Laplacian (4) in place of nu (at most one effect: the turbulence model);
+- ``pressure_pair(i, j)``: ``ti.func``, the pressure of the pair (i, j) in the gradient (3) in
+  place of P_i + P_j, for water particle i (at most one effect: the local-minimum gradient);
 - ``predict_particle(i, kind, dt)``: ``ti.func``, inside the prediction kernel, for every live
   particle after the core has moved the fluid to u*, r*; ``kind`` is the particle's kind before the step;
 - ``after_predict()``: host code after the prediction kernel (e.g. a new column of inflow), with
@@ -92,6 +94,7 @@ class Effect:
     name: typing.ClassVar[str] = "effect"
     runtime_class: typing.ClassVar[type] = None  # set by ``carried_by``; None where the core step carries it
     parameters: typing.ClassVar[tuple] = ()  # the scene parameters it declares (Parameter)
+    sets_pressure_pairs: typing.ClassVar[bool] = False  # its runtime has ``pressure_pair``: (3)'s pairs are then not equal and opposite
     step_order: typing.ClassVar[int] = 100  # effects switched on by parameters: built, and act at one point of the step, in this order
 
     def __post_init__(self):
@@ -142,6 +145,7 @@ class EffectRuntime:
     in_step = False
     before_predict = None
     pair_viscosity = None
+    pressure_pair = None
     predict_particle = None
     after_predict = None
     at_rstar = None

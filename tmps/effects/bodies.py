@@ -14,6 +14,16 @@ with the opposite sign, so that what the water gains the body loses (momentum is
 round-off). The viscous reaction is summed at r^n before the prediction, the pressure reaction at
 r* after the pressure, over the same pairs as the water's sums.
 
+With ``body_pressure=surface`` (and always with the local-minimum gradient of
+tmps/effects/pressure_gradient.py, whose pairs are not equal and opposite) the pressure part of
+the water's force is instead the body's surface pressure: each WALL particle takes the pressure the
+water within r_e implies at it (Adami, Hu & Adams 2012: tmps/effects/wall_pressure.py), carried
+hydrostatically half a spacing out to its face, times the face's length it stands for (a disc's
+ring shares its circumference). The water still meets the body's WALL particles through its own
+terms, so momentum between water and body is then kept only as far as the pressure field and the
+pairs agree. The pairs carry the lattice's shear as well as the pressure; the surface pressure
+carries only the pressure (docs/bodies.md, "Remedies measured").
+
 After the correction each body moves as a rigid body in x, y and theta (symplectic Euler), under
 the water's force, its weight and the contact forces; its particles are then placed from its pose,
 x = X + R(theta) offset, with velocity V + omega x (x - X), so that the body keeps its shape exactly
@@ -57,6 +67,7 @@ import taichi as ti
 
 from tmps.contact import Contact, cross, rotate, spin
 from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
+from tmps.effects.wall_pressure import WaterPressureAt
 from tmps.errors import require
 from tmps.geometry import ParticleSet, dummy_layers_for
 from tmps.kinds import Kind
@@ -84,6 +95,9 @@ class RigidBodies(Effect):
                   high=1, open_low=True),
         Parameter("body_overlap", float, 0.01, "the contacts' allowed overlap under ten times a body's weight, in l0",
                   field="overlap", low=0, high=0.5, open_low=True),
+        Parameter("body_pressure", str, "pairs", "the water's pressure force on a body: pairs (the reactions of (3)) or "
+                  "surface (its surface pressure, extrapolated from the water; always with pressure_gradient="
+                  "local_minimum)", field="pressure_force", choices=("pairs", "surface")),
         Parameter("body_force_time", float, 0.0, "the water's force on a body, averaged (exponentially) over this "
                   "time [s]: 0, the force of each step", field="force_time", low=0, high=1),
     )
@@ -96,6 +110,7 @@ class RigidBodies(Effect):
     restitution: float = 0.2
     overlap: float = 0.01
     force_time: float = 0.0
+    pressure_force: str = "pairs"
     hold: bool = False  # held in place until the runtime's release()
 
     @classmethod
@@ -179,6 +194,28 @@ class RigidBodies(Effect):
             ends |= np.where(t > 1.0 - 2.0 * MOUTH, 1 << (2 * e + 1), 0).astype(np.int32)
         return mask, ends
 
+    def surface_of(self, body: Body) -> tuple:
+        """Per particle of ``particles_of``, in the body's frame, the surface it stands for: its
+        length times the outward normal, summed over its faces (A = l0 sum_e n_e; a corner has two),
+        and the hydrostatic offset from the particle to those faces, half a spacing outward
+        (B = l0^2 / 2 sum_e n_e n_e^T, as bxx, bxy, byy): its pressure force is -P A - rho B g. A
+        disc's ring shares the circumference equally among its WALL particles, radially."""
+        offsets, kinds = self.particles_of(body)
+        area, offset = np.zeros((len(offsets), 2)), np.zeros((len(offsets), 3))
+        on = kinds == Kind.WALL
+        if body.shape == "rectangle":
+            faces, _ = self.faces_of(body)
+            for e, n in enumerate(((0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0))):
+                hit = (faces & (1 << e)) != 0
+                area[hit] += self.l0 * np.array(n)
+                offset[hit] += 0.5 * self.l0 ** 2 * np.array([n[0] * n[0], n[0] * n[1], n[1] * n[1]])
+        else:
+            n = offsets[on] / np.linalg.norm(offsets[on], axis=1, keepdims=True)
+            length = 2.0 * np.pi * body.radius / max(int(np.count_nonzero(on)), 1)
+            area[on] = length * n
+            offset[on] = 0.5 * length * self.l0 * np.stack([n[:, 0] ** 2, n[:, 0] * n[:, 1], n[:, 1] ** 2], -1)
+        return area, offset
+
     def mass_and_inertia(self, body: Body) -> tuple:
         """Mass and moment of inertia about the centre per unit width, from every node of the shape."""
         offsets, _ = body.nodes(self.l0)
@@ -238,6 +275,13 @@ class RigidBodiesRuntime(EffectRuntime):
         self.force = vec.field(shape=max(npart, 1))  # each WALL particle's reaction of one pass
         self.faces = ti.field(ti.i32, shape=max(npart, 1))  # bit e: the particle lies on face e of its rectangle
         self.ends = ti.field(ti.i32, shape=max(npart, 1))  # bit 2e (2e + 1): in the end of face e at vertex e (e + 1)
+        # with a pressure gradient whose pairs are not equal and opposite, the bodies' pressure force is
+        # their surface pressure (the record's surface_of), from the water around each WALL particle
+        self.surface_pressure = record.pressure_force == "surface" or not solver.symmetric_pairs
+        if self.surface_pressure:
+            self.area = vec.field(shape=max(npart, 1))
+            self.area_offset = ti.Vector.field(3, float, shape=max(npart, 1))
+            self.water_pressure = WaterPressureAt(solver)
         self._slots_at = None  # the list build the slots were found after
         # filled into the fields on first use, after every field of the run is allocated
         self._tables = {"range": ranges, "free": np.array(0 if record.hold else 1, np.int32)}
@@ -245,6 +289,10 @@ class RigidBodiesRuntime(EffectRuntime):
             self._tables.update(offset=offsets.astype(real), owner=record.owners(),
                                 faces=np.concatenate([m for m, _ in faces]).astype(np.int32),
                                 ends=np.concatenate([h for _, h in faces]).astype(np.int32))
+            if self.surface_pressure:
+                surfaces = [record.surface_of(body) for body in bodies]
+                self._tables.update(area=np.concatenate([a for a, _ in surfaces]).astype(real),
+                                    area_offset=np.concatenate([o for _, o in surfaces]).astype(real))
         self.g = tuple(float(a) for a in solver.g) if solver.gravity else (0.0, 0.0)
         self.viscous = solver.viscosity and not solver.free_slip
         self.mass_of_water = ph.rho * ph.l0 ** 2  # a particle's mass per unit width
@@ -315,7 +363,15 @@ class RigidBodiesRuntime(EffectRuntime):
             i = self.slot[k]
             f = ti.math.vec2(0.0)
             if self.particles[i].kind == WALL:
-                if ti.static(pressure):
+                if ti.static(pressure and self.surface_pressure):
+                    # -P A - rho B g, A and B turned into the world's frame (surface_of)
+                    b = self.owner[k]
+                    co, sn = ti.cos(self.contact.theta[b]), ti.sin(self.contact.theta[b])
+                    turn = ti.Matrix([[co, -sn], [sn, co]])
+                    o = self.area_offset[k]
+                    offset = turn @ ti.Matrix([[o[0], o[1]], [o[1], o[2]]]) @ turn.transpose()
+                    f = -self.water_pressure.at(lists, i) * (turn @ self.area[k]) - self.rho * (offset @ ti.math.vec2(self.g))
+                elif ti.static(pressure):
                     s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._pressure_term,
                                                                        ti.math.vec2(0.0))
                     f = -(self.mass_of_water / self.solver.rho0) * self.solver.grad_coeff * s  # the water gains the opposite

@@ -35,11 +35,13 @@ class ExtrapolatedWallPressure(Effect):
                             "not from (9)"),)
 
 
-@carried_by(ExtrapolatedWallPressure)
 @ti.data_oriented
-class ExtrapolatedWallPressureRuntime(EffectRuntime):
-    def __init__(self, record, solver):
-        super().__init__(record, solver)
+class WaterPressureAt:
+    """The pressure that the water around a particle implies there, as above (also the rigid bodies'
+    surface pressure, tmps/effects/bodies.py, with the local-minimum gradient)."""
+
+    def __init__(self, solver):
+        self.solver, self.particles = solver, solver.particles
         self.re, self.rho0 = solver.re, solver.rho0
         self.g = solver.g  # the body force (g_x, -g)
 
@@ -53,16 +55,28 @@ class ExtrapolatedWallPressureRuntime(EffectRuntime):
             term = ti.math.vec3(weight * self.particles[j].p, -weight * ti.math.vec2(self.g).dot(rij), weight)
         return term
 
+    @ti.func
+    def at(self, lists: ti.template(), i):
+        """P at particle i from the water within r_e (0 if none)."""
+        s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._term, ti.math.vec3(0.0))
+        p = 0.0
+        if s[2] > 0.0:
+            p = ti.max((s[0] + self.rho0 * s[1]) / s[2], 0.0)
+        return p
+
+
+@carried_by(ExtrapolatedWallPressure)
+@ti.data_oriented
+class ExtrapolatedWallPressureRuntime(EffectRuntime):
+    def __init__(self, record, solver):
+        super().__init__(record, solver)
+        self.water = WaterPressureAt(solver)
+
     @ti.kernel
     def _extrapolate(self, lists: ti.template()):
         for i in range(self.solver.state.n_live[None]):
             if self.particles[i].kind == WALL:  # reads water particles' pressure only: no race
-                s = self.solver.grid.neighbour_sum_without_dummies(lists, self.particles, i, self._term,
-                                                                   ti.math.vec3(0.0))
-                p = 0.0
-                if s[2] > 0.0:
-                    p = ti.max((s[0] + self.rho0 * s[1]) / s[2], 0.0)
-                self.particles[i].p = p
+                self.particles[i].p = self.water.at(lists, i)
 
     def after_pressure(self) -> None:
         self._extrapolate(self.solver.grid.lists)

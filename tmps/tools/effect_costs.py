@@ -59,11 +59,16 @@ VARIANTS = (
     Variant("turbulence", "SPS turbulence (Smagorinsky eddy viscosity)", ("turbulence=true",)),
     Variant("wall pressure", "wall pressure extrapolated from the water", ("extrapolated_wall_pressure=true",)),
     Variant("surface test", "second free-surface test (neighbours' centroid)", ("surface_test=true",)),
+    Variant("local-minimum gradient", "the pressure gradient relative to the local minimum (Koshizuka & Oka 1996)",
+            ("pressure_gradient=local_minimum",)),
+    Variant("particle shifting", "particle shifting (Lind et al. 2012)", ("particle_shifting=true",)),
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
     Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
     Variant("apron", "an apron of 15 rigid blocks (scenes/bed_protection.py): the bodies, their contact and joints",
             scene="bed_protection.py"),
+    Variant("apron, surface pressure", "the apron's blocks moved by their surface pressure, not (3)'s reactions",
+            ("body_pressure=surface",), scene="bed_protection.py"),
 )
 
 

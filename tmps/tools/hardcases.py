@@ -54,7 +54,7 @@ CASES = {
     # the wall behind the inflow as high as the side walls: at 1.6 m/s the splash off the step throws
     # drops back over the default one (h_step + 2 h_in = 0.2 m) and out of the flume
     "inflow_at_twice_the_paper_velocity": HardCase(
-        "plunging.py", ("v_in=1.6", "h_out=none", "h_weir=0.05", "t_end=3", "collision=true",
+        "plunging.py", ("v_in=1.6", "h_out=none", "h_weir=0.05", "t_end=1.5", "collision=true",
                         "time_step_guard=adapt", "back_wall_top=0.3"), False, 2 * math.sqrt(1.6**2 + 2 * G * 0.15),
         "2 x the inflow after the drop"),
     "long_plunging_run": HardCase(

@@ -71,8 +71,9 @@ class Diagnostics:
                                  f" ({len(where)} particles)", details)
         fluid = snap["kind"] == Kind.FLUID
         if fluid.any() and solver.steps > 0:
-            self.max_speed = max(self.max_speed, float(np.sqrt(speed2[fluid].max())))  # in the snapshot's precision
-            self.last_speeds = (float(np.sqrt(speed2[fluid].max())), float(np.sqrt(speed2[fluid]).mean()))
+            speeds = np.sqrt(speed2[fluid])  # in the snapshot's precision
+            self.last_speeds = (float(speeds.max()), float(speeds.mean()))
+            self.max_speed = max(self.max_speed, self.last_speeds[0])
             ratio = snap["n"][fluid] / solver.n0
             self.min_n_ratio = min(self.min_n_ratio, float(ratio.min()))
             self.max_n_ratio = max(self.max_n_ratio, float(ratio.max()))

@@ -34,7 +34,7 @@ import taichi as ti
 from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 
-FLUID, WALL, INFLOW = int(Kind.FLUID), int(Kind.WALL), int(Kind.INFLOW)
+FLUID, INFLOW = int(Kind.FLUID), int(Kind.INFLOW)
 FORMS = ("pairs", "local_minimum")
 
 

@@ -23,7 +23,7 @@ from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 from tmps.weights import w
 
-FLUID, WALL = int(Kind.FLUID), int(Kind.WALL)
+FLUID = int(Kind.FLUID)
 SHIFT_CAP = 0.1  # the largest shift in one step, in l0
 
 
@@ -51,7 +51,7 @@ class ParticleShiftingRuntime(EffectRuntime):
     def __init__(self, record, solver):
         super().__init__(record, solver)
         ph = solver.physics
-        self.re, self.l0 = ph.re, ph.l0
+        self.re = ph.re
         self.diffusion = float(record.coefficient * ph.l0)  # times |u| dt
         self.surface_n = float(record.surface * ph.n0)
         self.cap = float(SHIFT_CAP * ph.l0)

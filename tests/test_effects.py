@@ -65,6 +65,9 @@ def test_effects_not_named_compile_no_kernel():
     assert not any("_retest" in name for name in plain) and any("_retest" in name for name in colliding)
     viscous, turbulent = launched_kernels("viscosity=true"), launched_kernels("viscosity=true", "turbulence=true")
     assert not any("_eddy_viscosity" in name for name in viscous) and any("_eddy_viscosity" in name for name in turbulent)
+    referenced = launched_kernels("viscosity=false", "pressure_gradient=hydrostatic_reference")  # tmps/effects/hydrostatic_reference.py
+    assert any(name.startswith("_levels") for name in referenced)
+    assert not any(name.startswith("_levels") for name in plain + colliding + turbulent)
     sandy = launched_kernels("sand_depth=0.04", scene="sand_tank.py")  # the sand bed (tmps/effects/sand.py)
     for kernel in ("_advance_stress", "_divergence", "_phase_pressure", "_surface"):
         assert not any(name.startswith(kernel) for name in plain + colliding + turbulent), kernel

@@ -33,6 +33,8 @@ import typing
 import numpy as np
 import taichi as ti
 
+from tmps.errors import require
+
 from tmps.effects import FreeSlip, Gravity, Viscosity
 from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
@@ -102,6 +104,13 @@ class Solver:
         self.fluid_steps = DeviceCount()  # fluid particle-steps, counted on the device
         # static in the kernels: (3)'s pair terms are equal and opposite unless an effect sets the pairs' pressure
         self.symmetric_pairs = not any(e.sets_pressure_pairs for e in scene.effects)
+        # a body's pressure force may be its WALL particles' reactions where the pairs stay equal and opposite
+        self.pairs_equal_and_opposite = all(getattr(e, "pairs_equal_and_opposite", False) for e in scene.effects if e.sets_pressure_pairs)
+        self.reference = None  # set by the hydrostatic reference's runtime (tmps/effects/hydrostatic_reference.py)
+        self.l0 = ph.l0
+        # the ids [lo, hi) of the particles of moving solids (the rigid bodies), for the effects that tell them from walls
+        solids = [e.particle_ids() for e in scene.effects if hasattr(e, "particle_ids")]
+        self.moving_solid_ids = (min(lo for lo, _ in solids), max(hi for _, hi in solids)) if solids else (0, 0)
         self.runtimes = [rt for rt in (e.runtime(self) for e in scene.effects) if rt is not None]
         self.on_predict = self.runtimes_with("predict_particle")
         self.on_corrected = self.runtimes_with("corrected_particle")
@@ -122,6 +131,8 @@ class Solver:
         self.density_form = densities[0] if densities else None
         self.own_densities = self.density_form is not None  # static in the kernels: else rho0 for every particle
         assert self.symmetric_pairs == (self.pressure_form is None)
+        require(self.reference is None or not self.own_densities, "pressure_gradient", "hydrostatic_reference",
+                "the hydrostatic reference is of one density (the water's): not with sand; must be pairs")
         # the step's stages as plain callables (kernels, effects' host hooks), looked up once
         self.stages = SimpleNamespace(
             rebuild=self._rebuild, predict=self._predict, density_and_pressure=self._density_and_pressure,

@@ -46,6 +46,8 @@ from dataclasses import asdict, dataclass
 import math
 import typing
 
+import taichi as ti
+
 from tmps.errors import require
 
 
@@ -177,3 +179,25 @@ class EffectRuntime:
 
     def figures(self) -> dict:
         return {}
+
+
+class InStepRuntime(EffectRuntime):
+    """An ``EffectRuntime`` whose work also runs inside the solver's one-launch step: each of the
+    step's in-step hooks does nothing unless the runtime overrides it."""
+    in_step = True
+
+    @ti.func
+    def viscous_loops(self, lists: ti.template()):
+        pass
+
+    @ti.func
+    def slot_loops(self, go):
+        pass
+
+    @ti.func
+    def pressure_loops(self, lists: ti.template(), go):
+        pass
+
+    @ti.func
+    def motion_loops(self, go):
+        return 0.0

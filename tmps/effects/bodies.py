@@ -76,6 +76,7 @@ from tmps.weights import w
 
 FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.VACANT)
 MOUTH = 0.5  # the share of a face, at each end, whose water gives the pressure at that corner (a joint's mouth)
+REFERENCE_POINTS = 16  # points a face where the hydrostatic reference's R is integrated
 JOINT_REACH = 0.5  # a face within this many l0 of another solid is closed (no water particle fits there): water only in its joints
 
 __all__ = ["Body", "RigidBodies", "RigidBodiesRuntime"]
@@ -265,6 +266,7 @@ class RigidBodiesRuntime(EffectRuntime):
         self.t_moving = ti.field(float, shape=nb)
         self.f_joints = vec.field(shape=nb)  # the part of f_fluid from the water in the joints
         self.t_joints = ti.field(float, shape=nb)
+        self.closed = ti.field(ti.i32, shape=nb)  # bit e: face e of the rectangle is closed by another solid
         self.range = ti.field(ti.i32, shape=(max(nb, 1), 2))  # each body's first particle (in body numbering) and count
         self.free = ti.field(ti.i32, shape=())  # 0 while held
         self.f_contact = vec.field(shape=nb)  # contact force and torque, the mean over the step's sub-steps
@@ -277,7 +279,10 @@ class RigidBodiesRuntime(EffectRuntime):
         self.ends = ti.field(ti.i32, shape=max(npart, 1))  # bit 2e (2e + 1): in the end of face e at vertex e (e + 1)
         # with a pressure gradient whose pairs are not equal and opposite, the bodies' pressure force is
         # their surface pressure (the record's surface_of), from the water around each WALL particle
-        self.surface_pressure = record.pressure_force == "surface" or not solver.symmetric_pairs
+        self.surface_pressure = record.pressure_force == "surface" or not solver.pairs_equal_and_opposite
+        require(not (self.surface_pressure and solver.reference is not None), "body_pressure", record.pressure_force,
+                "with pressure_gradient=hydrostatic_reference a body's pressure force is the pairs' (P - R) and R's: "
+                "must be pairs")
         if self.surface_pressure:
             self.area = vec.field(shape=max(npart, 1))
             self.area_offset = ti.Vector.field(3, float, shape=max(npart, 1))
@@ -299,6 +304,7 @@ class RigidBodiesRuntime(EffectRuntime):
         self.rho = ph.rho
         self.serial = solver.serial
         self.joint_reach = JOINT_REACH * record.l0
+        self.has_reference = solver.reference is not None
         self.released_at = None if record.hold else 0.0  # [s]
         self.steps = 0
 
@@ -405,6 +411,8 @@ class RigidBodiesRuntime(EffectRuntime):
         """After the pressure, at r*: the pressure reaction (3), the joints' pressure, the viscous reaction added."""
         self._react(lists, True, self.f_fluid, self.t_fluid, go)
         self._joints_and_viscous(lists, go)
+        if ti.static(self.has_reference):
+            self._reference_force(go)
 
     @ti.func
     def motion_loops(self, go):
@@ -468,6 +476,7 @@ class RigidBodiesRuntime(EffectRuntime):
                     normal = rotate(_face_normal(e), co, sn)
                     if self._inside_other(b, 0.5 * (a + c) + self.joint_reach * normal):
                         closed[e] = 1
+                self.closed[b] = closed[0] | (closed[1] << 1) | (closed[2] << 2) | (closed[3] << 3)
                 # the water's pressure reaction (3) on each end of each face: row 2e the end at vertex e,
                 # row 2e + 1 the end at vertex e + 1
                 end_force = ti.Matrix([[0.0, 0.0] for _ in ti.static(range(8))])
@@ -494,7 +503,11 @@ class RigidBodiesRuntime(EffectRuntime):
                             x = ti.math.vec2(corner[v, 0], corner[v, 1])
                             middle = x + MOUTH * (0.5 * (a + c) - x)  # the end's middle
                             length = end_count[h] * self.record.l0  # the end's particles' share of the face
-                            total += -push.dot(normal) / length + self.rho * ti.math.vec2(self.g).dot(x - middle)
+                            if ti.static(self.has_reference):  # the pairs carry P - R: R is added where it is
+                                rp, _ = self.solver.reference.at(x)
+                                total += -push.dot(normal) / length + rp
+                            else:
+                                total += -push.dot(normal) / length + self.rho * ti.math.vec2(self.g).dot(x - middle)
                             faces_open += 1
                     if faces_open > 0:
                         p[v], known[v] = total / faces_open, 1
@@ -528,6 +541,38 @@ class RigidBodiesRuntime(EffectRuntime):
             if ti.static(self.viscous):
                 self.f_fluid[b] += self.f_viscous[b]
                 self.t_fluid[b] += self.t_viscous[b]
+
+    @ti.func
+    def _reference_force(self, go):
+        """With the hydrostatic reference (tmps/effects/hydrostatic_reference.py): -integral of R n over
+        each body's faces that the water touches (a closed face's water is the joints'), by the
+        midpoint rule on REFERENCE_POINTS segments a face (a disc: on its ring)."""
+        ti.loop_config(serialize=self.serial)  # light loops: serial on CPUs (tmps.runtime)
+        for b in range(ti.select(go, self.n_bodies, 0)):
+            f, torque = ti.math.vec2(0.0), 0.0
+            if self.contact.shape[b] == RECTANGLE:
+                co, sn = ti.cos(self.contact.theta[b]), ti.sin(self.contact.theta[b])
+                for e in ti.static(range(4)):
+                    if self.closed[b] & (1 << e) == 0:
+                        a, c = self.contact.corner(b, e), self.contact.corner(b, (e + 1) % 4)
+                        normal = rotate(_face_normal(e), co, sn)
+                        ds = (c - a).norm() / REFERENCE_POINTS
+                        for s in range(REFERENCE_POINTS):
+                            q = a + (s + 0.5) / REFERENCE_POINTS * (c - a)
+                            rp, _ = self.solver.reference.at(q)
+                            df = -rp * ds * normal
+                            f += df
+                            torque += cross(q - self.contact.x[b], df)
+            else:
+                radius = self.contact.half[b].x
+                ds = 2.0 * math.pi * radius / (4 * REFERENCE_POINTS)
+                for s in range(4 * REFERENCE_POINTS):
+                    angle = 2.0 * math.pi * (s + 0.5) / (4 * REFERENCE_POINTS)
+                    normal = ti.math.vec2(ti.cos(angle), ti.sin(angle))
+                    rp, _ = self.solver.reference.at(self.contact.x[b] + radius * normal)
+                    f += -rp * ds * normal  # radial: no torque
+            self.f_fluid[b] += f
+            self.t_fluid[b] += torque
 
     # ---- contact and the bodies' motion ----
 

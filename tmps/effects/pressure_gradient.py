@@ -31,11 +31,11 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
+from tmps.effects.base import Effect, InStepRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 
 FLUID, INFLOW = int(Kind.FLUID), int(Kind.INFLOW)
-FORMS = ("pairs", "local_minimum")
+FORMS = ("pairs", "local_minimum", "hydrostatic_reference")
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,9 @@ class LocalMinimumGradient(Effect):
     name = "local_minimum_gradient"
     sets_pressure_pairs = True
     step_order = 80  # after every effect that sets the pressure (smoothing: 70), before the bodies' reaction (90)
-    parameters = (Parameter("pressure_gradient", str, "pairs", "the pressure gradient: pairs (eq. 3, P_i + P_j) or "
-                            "local_minimum (P_j - min P, Koshizuka & Oka 1996)", choices=FORMS),)
+    parameters = (Parameter("pressure_gradient", str, "pairs", "the pressure gradient: pairs (eq. 3, P_i + P_j), "
+                            "local_minimum (P_j - min P, Koshizuka & Oka 1996) or hydrostatic_reference (eq. 3 about "
+                            "the local hydrostatic pressure: tmps/effects/hydrostatic_reference.py)", choices=FORMS),)
 
     @classmethod
     def from_params(cls, p):
@@ -53,8 +54,7 @@ class LocalMinimumGradient(Effect):
 
 @carried_by(LocalMinimumGradient)
 @ti.data_oriented
-class LocalMinimumGradientRuntime(EffectRuntime):
-    in_step = True  # its loop runs inside the solver's one-launch step
+class LocalMinimumGradientRuntime(InStepRuntime):
 
     def __init__(self, record, solver):
         super().__init__(record, solver)
@@ -77,22 +77,10 @@ class LocalMinimumGradientRuntime(EffectRuntime):
                 self.p_min[i] = self.solver.grid.neighbour_min_without_dummies(lists, self.particles, i, self._pressure,
                                                                                self.particles[i].p)
 
-    # the one-launch step's hooks (tmps/solver.py)
-    @ti.func
-    def viscous_loops(self, lists: ti.template()):
-        pass
-
-    @ti.func
-    def slot_loops(self, go):
-        pass
-
+    # the one-launch step's hook (tmps/solver.py)
     @ti.func
     def pressure_loops(self, lists: ti.template(), go):
         self._least_loops(lists, go)
-
-    @ti.func
-    def motion_loops(self, go):
-        return 0.0
 
     @ti.kernel
     def _least(self, lists: ti.template()):

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from tmps.effects.base import Effect, EffectRuntime, Parameter, carried_by
+from tmps.effects.base import Effect, InStepRuntime, Parameter, carried_by
 from tmps.kinds import Kind
 from tmps.weights import w
 
@@ -45,8 +45,7 @@ class ParticleShifting(Effect):
 
 @carried_by(ParticleShifting)
 @ti.data_oriented
-class ParticleShiftingRuntime(EffectRuntime):
-    in_step = True
+class ParticleShiftingRuntime(InStepRuntime):
 
     def __init__(self, record, solver):
         super().__init__(record, solver)
@@ -80,22 +79,10 @@ class ParticleShiftingRuntime(EffectRuntime):
         for i in range(self.solver.state.n_live[None]):
             self.particles[i].x += self.shift[i]
 
-    # the one-launch step's hooks (tmps/solver.py)
+    # the one-launch step's hook (tmps/solver.py)
     @ti.func
     def viscous_loops(self, lists: ti.template()):
         self._shift_loops(lists)
-
-    @ti.func
-    def slot_loops(self, go):
-        pass
-
-    @ti.func
-    def pressure_loops(self, lists: ti.template(), go):
-        pass
-
-    @ti.func
-    def motion_loops(self, go):
-        return 0.0
 
     @ti.kernel
     def _shift_kernel(self, lists: ti.template()):

@@ -19,26 +19,31 @@ def test_the_reference_s_parameters_are_checked(name, value):
         tmps.load(SCENES / "hydrostatic.py", **{name: value})
 
 
-def test_the_reference_is_the_hydrostatic_pressure_of_the_water_over_each_point():
-    """In a still tank with a box floating in it, R = rho g (H - y) everywhere below the surface H:
-    under the box (whose own column's water ends at its bottom) as beside it."""
+def test_the_reference_carries_the_still_water_s_pressure_beside_and_under_a_floating_box():
+    """In a still tank with a box floating in it, after 1 s, R carries the water's pressure: what
+    the pairs are left with, P - R, is within one spacing of head (rho g l0) in the median over the
+    water 5 cm or more below the surface, under the box (whose own column's water ends at its bottom)
+    as beside it, where with (3) the pairs carry all of it (rho g times 5-20 cm: 5 to 20 times more).
+    Measured: 57 Pa, 0.58 rho g l0 at l0 = 1 cm: the level is read from the head of the cell under
+    the top one, where the number density, and with it (9), still falls short of hydrostatic."""
     from tmps.solver import Solver
-    scene = tmps.load(SCENES / "floating_box.py", pressure_gradient="hydrostatic_reference", l0=0.01, width=0.4,
-                      depth=0.2, body_width=0.1, body_height=0.06, body_x=0.2, body_y=0.2, body_density=500.0)
+    l0 = 0.01
+    scene = tmps.load(SCENES / "floating_box.py", pressure_gradient="hydrostatic_reference", l0=l0, dt=2e-4,
+                      width=0.4, depth=0.2, body_width=0.1, body_height=0.06, body_x=0.2, body_y=0.2,
+                      body_density=500.0, body_hold=1.5, t_end=2.0)
     solver = Solver(scene)
-    reference = solver.reference
-    reference.before_predict()
-    reference.after_pressure()
+    while solver.time < 1.0:
+        solver.step()
     n = solver.state.n_live[None]
     x, kind = solver.particles.x.to_numpy()[:n], solver.particles.kind.to_numpy()[:n]
-    r = reference.r.to_numpy()[:n]
-    water = kind == Kind.FLUID
-    level = x[water, 1].max() + 0.5 * 0.01  # the top row of particles stands for the half spacing over it
-    exact = 1000.0 * 9.81 * (level - x[water, 1])
-    assert np.max(np.abs(r[water] - exact)) < 1e-3 * exact.max()
-    under = water & (np.abs(x[:, 0] - 0.2) < 0.03) & (x[:, 1] < 0.17)
-    assert under.sum() > 50
-    assert np.max(np.abs(r[under] - 1000.0 * 9.81 * (level - x[under, 1]))) < 1e-3 * exact.max()
+    p, r = solver.particles.p.to_numpy()[:n], solver.reference.r.to_numpy()[:n]
+    deep = (kind == Kind.FLUID) & (x[:, 1] < 0.15)
+    beside = deep & (np.abs(x[:, 0] - 0.2) > 0.1)
+    under = deep & (np.abs(x[:, 0] - 0.2) < 0.03)
+    assert beside.sum() > 100 and under.sum() > 30
+    for where in (beside, under):
+        assert np.median(r[where]) > 0.5 * 1000.0 * 9.81 * 0.05  # R is there
+        assert abs(np.median(p[where] - r[where])) < 1000.0 * 9.81 * l0, np.median(p[where] - r[where])
 
 
 def fall_times(result, falls):
@@ -73,3 +78,21 @@ def test_a_heavy_box_sinks_as_fast_from_20_cm_as_from_8_cm(tmp_path):
                    width=0.48, body_x=0.24, depth=0.3, body_y=0.225, wall_height=0.4)
     for a, b in zip(fall_times(shallow, (0.01, 0.02, 0.03)), fall_times(deep, (0.01, 0.02, 0.03))):
         assert abs(a - b) < 0.2 * a, (a, b)
+
+
+@pytest.mark.slow  # 20 s each
+@pytest.mark.parametrize("density", [1200.0, 1800.0])
+def test_a_sunken_box_rests_on_the_floor_and_the_floor_carries_it(tmp_path, density):
+    """With the film drained (body_film=drain) the box put at mid-depth comes down onto the floor: over
+    the last second the gap under it is at most 0.2 l0 and the contact carries at least 90% of its
+    submerged weight (rho_b - rho_w) g V. With (3) the 1,200 kg/m^3 box hovers (test_buoyancy.py)."""
+    result = run_box(tmp_path, density, 0.005, t_end=2.0, pressure_gradient="hydrostatic_reference",
+                     body_film="drain", width=0.48, body_x=0.24, depth=0.16, body_y=0.08)
+    body = result.table("bodies.csv")
+    late = body["t_s"] >= 1.0
+    assert np.max(body["y_m"][late] - 0.025) <= 0.2 * 0.005
+    submerged = (density - 1000.0) * 9.81 * 0.1 * 0.05
+    assert body["contact_fy_N_per_m"][late].mean() >= 0.9 * submerged
+    assert np.abs(body["theta_rad"][late]).max() < 0.01
+    ledger = result.summary["ledger"]
+    assert ledger["balanced"] and 0 < ledger["removed"] < 0.02 * ledger["created"]  # the film, counted

@@ -77,6 +77,7 @@ from tmps.weights import w
 FLUID, WALL, DUMMY, VACANT = int(Kind.FLUID), int(Kind.WALL), int(Kind.DUMMY), int(Kind.VACANT)
 MOUTH = 0.5  # the share of a face, at each end, whose water gives the pressure at that corner (a joint's mouth)
 REFERENCE_POINTS = 16  # points a face where the hydrostatic reference's R is integrated
+DRAIN_GAP = 1.0  # with body_film=drain, water in a gap narrower than this many l0 is removed
 JOINT_REACH = 0.5  # a face within this many l0 of another solid is closed (no water particle fits there): water only in its joints
 
 __all__ = ["Body", "RigidBodies", "RigidBodiesRuntime"]
@@ -99,6 +100,10 @@ class RigidBodies(Effect):
         Parameter("body_pressure", str, "pairs", "the water's pressure force on a body: pairs (the reactions of (3)) or "
                   "surface (its surface pressure, extrapolated from the water; always with pressure_gradient="
                   "local_minimum)", field="pressure_force", choices=("pairs", "surface")),
+        Parameter("body_film", str, "keep", "water between a body's face and another solid closer than l0: keep "
+                  "(its particles stay, a film no contact reaches) or drain (they are removed and counted, and a "
+                  "face within l0 of a solid is closed: its water is the joints')", field="film",
+                  choices=("keep", "drain")),
         Parameter("body_force_time", float, 0.0, "the water's force on a body, averaged (exponentially) over this "
                   "time [s]: 0, the force of each step", field="force_time", low=0, high=1),
     )
@@ -112,6 +117,7 @@ class RigidBodies(Effect):
     overlap: float = 0.01
     force_time: float = 0.0
     pressure_force: str = "pairs"
+    film: str = "keep"
     hold: bool = False  # held in place until the runtime's release()
 
     @classmethod
@@ -303,7 +309,11 @@ class RigidBodiesRuntime(EffectRuntime):
         self.mass_of_water = ph.rho * ph.l0 ** 2  # a particle's mass per unit width
         self.rho = ph.rho
         self.serial = solver.serial
-        self.joint_reach = JOINT_REACH * record.l0
+        self.drain = record.film == "drain"
+        self.joint_reach = (DRAIN_GAP if self.drain else JOINT_REACH) * record.l0
+        self.drain_gap = DRAIN_GAP * record.l0
+        if not self.drain:
+            self.predict_particle = None  # the solver compiles no film drain into its prediction
         self.has_reference = solver.reference is not None
         self.released_at = None if record.hold else 0.0  # [s]
         self.steps = 0
@@ -441,6 +451,31 @@ class RigidBodiesRuntime(EffectRuntime):
     def after_pressure(self) -> None:
         self._slots()
         self._pressure_kernel(self.solver.grid.lists)
+
+    # ---- a film under a body (body_film=drain) ----
+
+    @ti.func
+    def predict_particle(self, i, kind, dt):
+        """With body_film=drain: a water particle at r* in a gap narrower than DRAIN_GAP l0 between a
+        rectangle's face and another solid is removed (the solver's ledger counts it): no particle
+        fits there, and one that stays carries the body on a film that no contact or friction reaches."""
+        if kind == FLUID:
+            x = self.particles[i].x
+            for b in range(self.n_bodies):
+                if self.contact.shape[b] == RECTANGLE and (x - self.contact.x[b]).norm() < self.contact.half[b].norm() + self.drain_gap:
+                    co, sn = ti.cos(self.contact.theta[b]), ti.sin(self.contact.theta[b])
+                    local = rotate(x - self.contact.x[b], co, -sn)
+                    half = self.contact.half[b]
+                    for e in ti.static(range(4)):
+                        n = _face_normal(e)
+                        along = ti.abs(local.dot(ti.math.vec2(n.y, -n.x)))  # along the face, from its middle
+                        span = ti.select(n.x == 0.0, half.x, half.y)
+                        depth = ti.select(n.x == 0.0, half.y, half.x)
+                        out = local.dot(n) - depth  # beyond the face, along its normal
+                        if 0.0 <= out < self.drain_gap and along <= span:
+                            if self._inside_other(b, x + (self.drain_gap - out) * rotate(n, co, sn)):
+                                if self.particles[i].kind == FLUID:
+                                    self.solver.vacate(i)
 
     # ---- the water in the joints ----
 

@@ -22,13 +22,19 @@ carry). The lattice's stiffness is then that of P' + P_b, the pressure's departu
 hydrostatic, and no longer grows with depth; the water below eta feels -grad R / rho_w = g (-d eta/dx, 1)
 with gravity, the surface slope's force (added in the prediction, as gravity is).
 
-eta is the top of the water standing over the point: the neighbour grid's area is cut into columns
-2 l0 wide and rows l0 high; a row is wet if it holds a water particle or a rigid body's particle,
-and a run of wet rows (a gap of one dry row bridged) is a body of water whose top is its highest
-water particle plus l0/2. So the pool under a nappe has its own surface (the cavity's floor), a
-spray drop its own, and the water above a sunken body stands on the water below it; eta is
-interpolated linearly in x between the columns' centres at the particle's row, so that R is
-continuous where the surface is and grad R is the gradient of that R.
+eta is the level of the water standing over the point: the neighbour grid's area is cut into
+cells 2 l0 square; a cell is wet if it holds a water particle or a rigid body's particle, and a run
+of wet cells down a column (one dry cell bridged) is a body of water. Its level is where the water's
+own pressure, carried up hydrostatically from the cell under its top one, reaches zero (the mean
+of y + P / (rho_w g) there; the top cell's pressure is cut at zero); under a floating body (a run
+whose top is the body's) it is the level beside it, interpolated at the same row. eta is smoothed
+over five columns and followed over ``reference_level_time`` (1 s; a level that follows the
+particles within 0.02 s shakes a still tank apart in 0.4 s), and interpolated linearly in x between
+the columns' centres, so that grad R is the gradient of the R the pairs see.
+
+Limits (docs/bodies.md): made for still water and bodies in it. In a flume the runs bridge spray
+and thin sheets, whose R then holds them up while their pressure is zero: the plunging flume
+blows up after 2.2 s. Not with sand (refused).
 
 Momentum: the pairs of P' are equal and opposite (P'_i + P'_j is symmetric), so the water's own
 exchange with itself and with a body's WALL particles keeps momentum to round-off, as (3) does. The
@@ -93,6 +99,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         lo, hi = solver.moving_solid_ids
         self.solid_lo, self.solid_hi = int(lo), int(hi)
         self.top = ti.field(float, shape=(self.n_columns, self.n_rows))  # the highest water particle in a cell
+        self.head = ti.field(float, shape=(self.n_columns, self.n_rows))  # the sum of its water's y + P / (rho g)
+        self.count = ti.field(ti.i32, shape=(self.n_columns, self.n_rows))
         self.solid = ti.field(ti.i8, shape=(self.n_columns, self.n_rows))  # a cell holds a body's particle
         self.eta_now = ti.field(float, shape=(self.n_columns, self.n_rows))  # the top of its standing water, now
         self.covered = ti.field(ti.i8, shape=(self.n_columns, self.n_rows))  # its water's top is under a body
@@ -115,6 +123,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
     def _levels_loops(self, go):
         for c, r in ti.ndrange(ti.select(go, self.n_columns, 0), self.n_rows):
             self.top[c, r] = NO_WATER
+            self.head[c, r] = 0.0
+            self.count[c, r] = 0
             self.solid[c, r] = 0
         for i in range(ti.select(go, self.solver.state.n_live[None], 0)):
             kind = self.particles[i].kind
@@ -122,6 +132,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             if kind == FLUID or kind == INFLOW:
                 c, r = self.cell_of(x)
                 ti.atomic_max(self.top[c, r], x.y)
+                ti.atomic_add(self.head[c, r], x.y + self.particles[i].p / self.rho_g)
+                ti.atomic_add(self.count[c, r], 1)
             elif kind == WALL or kind == DUMMY:
                 if self.solid_lo <= self.particles[i].id < self.solid_hi:
                     c, r = self.cell_of(x)
@@ -139,7 +151,11 @@ class HydrostaticReferenceRuntime(InStepRuntime):
                     dry = 0
                     if level == NO_WATER:
                         if self.top[c, r] > NO_WATER:
+                            # where the water's own pressure, carried up hydrostatically from the
+                            # cell under the top one (the top row's is cut at zero), reaches zero
                             level = self.top[c, r] + 0.5 * self.l0
+                            if r > 0 and self.count[c, r - 1] > 0:
+                                level = self.head[c, r - 1] / self.count[c, r - 1]
                         elif self.solid[c, r] == 1:
                             covered = 1
                 else:

@@ -62,6 +62,8 @@ VARIANTS = (
     Variant("local-minimum gradient", "the pressure gradient relative to the local minimum (Koshizuka & Oka 1996)",
             ("pressure_gradient=local_minimum",)),
     Variant("particle shifting", "particle shifting (Lind et al. 2012)", ("particle_shifting=true",)),
+    Variant("hydrostatic reference", "the pressure gradient about the local hydrostatic pressure (P - R in the pairs)",
+            ("pressure_gradient=hydrostatic_reference",)),
     Variant("probes", "flume probes (profile, velocity field, discharges, controller)", probes=True),
     Variant("video", "rendering and H.264 encoding, 20 frames per simulated second", video=True),
     Variant("vtk", "ParaView snapshots (.vtu) every 0.05 simulated seconds", vtk_every=0.05),
@@ -69,6 +71,8 @@ VARIANTS = (
             scene="bed_protection.py"),
     Variant("apron, surface pressure", "the apron's blocks moved by their surface pressure, not (3)'s reactions",
             ("body_pressure=surface",), scene="bed_protection.py"),
+    Variant("apron with the hydrostatic reference", "the apron with the hydrostatic reference and the film drained",
+            ("pressure_gradient=hydrostatic_reference", "body_film=drain"), scene="bed_protection.py"),
 )
 
 

@@ -315,6 +315,8 @@ class RigidBodiesRuntime(EffectRuntime):
         if not self.drain:
             self.predict_particle = None  # the solver compiles no film drain into its prediction
         self.has_reference = solver.reference is not None
+        if self.has_reference:
+            solver.reference.bodies = self  # it counts the cells inside a body as full
         self.released_at = None if record.hold else 0.0  # [s]
         self.steps = 0
 

@@ -6,7 +6,7 @@ grows with P, that is with depth (docs/bodies.md, "What holds it"). With
 ``pressure_gradient=hydrostatic_reference`` the pressure is split as P = R + P', where R is the
 hydrostatic pressure of the water standing above each point,
 
-    R(x, y) = rho_w g max(eta(x, y) - y, 0),
+    R(x, y) = S(x, y) rho_w g max(eta(x, y) - y, 0),
 
 and only P' goes through the pairs of (3), while R's gradient is taken exactly:
 
@@ -30,11 +30,13 @@ of y + P / (rho_w g) there; the top cell's pressure is cut at zero); under a flo
 whose top is the body's) it is the level beside it, interpolated at the same row. eta is smoothed
 over five columns and followed over ``reference_level_time`` (1 s; a level that follows the
 particles within 0.02 s shakes a still tank apart in 0.4 s), and interpolated linearly in x between
-the columns' centres, so that grad R is the gradient of the R the pairs see.
+the columns' centres. R is then weighted by S, the cells' fullness (bilinear between their
+centres; a cell is full with three of the four particles the lattice puts there, counting water,
+wet walls and bodies, a body's inside included; followed over FULL_TIME): a runs' level bridges
+spray and thin sheets, which at P = 0 an unweighted R would hold up (the plunging flume then blew
+up after 2.2 s). grad R is the gradient of this R, the R the pairs see.
 
-Limits (docs/bodies.md): made for still water and bodies in it. In a flume the runs bridge spray
-and thin sheets, whose R then holds them up while their pressure is zero: the plunging flume
-blows up after 2.2 s. Not with sand (refused).
+Limits (docs/bodies.md): not with sand (refused).
 
 Momentum: the pairs of P' are equal and opposite (P'_i + P'_j is symmetric), so the water's own
 exchange with itself and with a body's WALL particles keeps momentum to round-off, as (3) does. The
@@ -51,9 +53,12 @@ import taichi as ti
 
 from tmps.effects.base import Effect, InStepRuntime, Parameter, carried_by
 from tmps.kinds import Kind
+from tmps.shapes import RECTANGLE
 
 FLUID, INFLOW, WALL, DUMMY = int(Kind.FLUID), int(Kind.INFLOW), int(Kind.WALL), int(Kind.DUMMY)
 CELL_OVER_L0 = 2  # a cell's width and height in l0: four particles on the lattice, none only in a gap
+FULL = 3  # a cell holding this many of the four particles the lattice puts there is full
+FULL_TIME = 0.5  # [s] over which a cell's fullness is followed
 GAP_ROWS = 2  # dry rows that end a body of water (one dry row is bridged)
 SMOOTH_COLUMNS = 2  # the surface is smoothed with triangular weights over this many columns each side
 NO_WATER = -1.0e9  # eta where a cell holds no standing water
@@ -101,6 +106,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         self.top = ti.field(float, shape=(self.n_columns, self.n_rows))  # the highest water particle in a cell
         self.head = ti.field(float, shape=(self.n_columns, self.n_rows))  # the sum of its water's y + P / (rho g)
         self.count = ti.field(ti.i32, shape=(self.n_columns, self.n_rows))
+        self.filled = ti.field(ti.i32, shape=(self.n_columns, self.n_rows))  # water, bodies and wet walls in a cell
+        self.full = ti.field(float, shape=(self.n_columns, self.n_rows))  # S_c: whether it is full, followed
         self.solid = ti.field(ti.i8, shape=(self.n_columns, self.n_rows))  # a cell holds a body's particle
         self.eta_now = ti.field(float, shape=(self.n_columns, self.n_rows))  # the top of its standing water, now
         self.covered = ti.field(ti.i8, shape=(self.n_columns, self.n_rows))  # its water's top is under a body
@@ -109,6 +116,7 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         self.started = ti.field(ti.i32, shape=())
         self.level_time = float(record.level_time)
         self.r = ti.field(float, shape=solver.state.capacity)  # R at each particle, at r*
+        self.bodies = None  # the rigid bodies' runtime, if any (it sets itself here)
         solver.reference = self
 
     # ---- the standing water's top, per cell, at r^n ----
@@ -126,6 +134,7 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             self.head[c, r] = 0.0
             self.count[c, r] = 0
             self.solid[c, r] = 0
+            self.filled[c, r] = 0
         for i in range(ti.select(go, self.solver.state.n_live[None], 0)):
             kind = self.particles[i].kind
             x = self.particles[i].x
@@ -138,6 +147,11 @@ class HydrostaticReferenceRuntime(InStepRuntime):
                 if self.solid_lo <= self.particles[i].id < self.solid_hi:
                     c, r = self.cell_of(x)
                     self.solid[c, r] = 1
+            # a cell is full if water, a body or a wall in the water (P > 0) fills most of it
+            body = self.solid_lo <= self.particles[i].id < self.solid_hi
+            if kind == FLUID or kind == INFLOW or (kind == WALL and self.particles[i].p > 0.0) or (body and kind == DUMMY):
+                c, r = self.cell_of(x)
+                ti.atomic_add(self.filled[c, r], 1)
         for c in range(ti.select(go, self.n_columns, 0)):  # each column from the top down
             level = NO_WATER
             dry = GAP_ROWS
@@ -202,6 +216,12 @@ class HydrostaticReferenceRuntime(InStepRuntime):
                 if before > NO_WATER:
                     now = keep * before + (1.0 - keep) * now
             self.eta[c, r] = now
+        if ti.static(self.has_bodies()):  # a body's inside is full, where it has no particles too
+            self._fill_bodies(go)
+        # the cells' fullness, followed over FULL_TIME (spray and a drop in free fall are not full)
+        keep_full = ti.select(self.started[None] == 1, ti.exp(-self.solver.dt_field[None] / FULL_TIME), 0.0)
+        for c, r in ti.ndrange(ti.select(go, self.n_columns, 0), self.n_rows):
+            self.full[c, r] = keep_full * self.full[c, r] + (1.0 - keep_full) * ti.select(self.filled[c, r] >= FULL, 1.0, 0.0)
         self.started[None] = ti.select(go, 1, self.started[None])
 
     @ti.func
@@ -230,9 +250,50 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             f = ti.abs(x.x - centre) / self.width
             eta = here + f * (there - here)
             if eta > x.y:
-                rp = self.rho_g * (eta - x.y)
-                grad = ti.math.vec2(self.rho_g * side * (there - here) / self.width, -self.rho_g)
+                s, ds = self._fullness(x)
+                rp = self.rho_g * s * (eta - x.y)
+                grad = self.rho_g * (s * ti.math.vec2(side * (there - here) / self.width, -1.0) + (eta - x.y) * ds)
         return rp, grad
+
+    def has_bodies(self) -> bool:
+        return self.bodies is not None
+
+    @ti.func
+    def _fill_bodies(self, go):
+        contact = self.bodies.contact
+        for b in range(ti.select(go, self.bodies.n_bodies, 0)):
+            reach = contact.half[b].norm()
+            lo_c, lo_r = self.cell_of(contact.x[b] - ti.math.vec2(reach))
+            hi_c, hi_r = self.cell_of(contact.x[b] + ti.math.vec2(reach))
+            co, sn = ti.cos(contact.theta[b]), ti.sin(contact.theta[b])
+            for c in range(lo_c, hi_c + 1):
+                for r in range(lo_r, hi_r + 1):
+                    q = ti.math.vec2(self.x0 + (c + 0.5) * self.width, self.y0 + (r + 0.5) * self.height)
+                    local = q - contact.x[b]
+                    local = ti.math.vec2(co * local.x + sn * local.y, -sn * local.x + co * local.y)
+                    inside = local.norm() <= contact.half[b].x  # a disc
+                    if contact.shape[b] == RECTANGLE:
+                        inside = ti.abs(local.x) <= contact.half[b].x and ti.abs(local.y) <= contact.half[b].y
+                    if inside:
+                        ti.atomic_add(self.filled[c, r], FULL)
+
+    @ti.func
+    def _fullness(self, x):
+        """S and grad S at x: the cells' fullness, bilinear between their centres."""
+        u = (x.x - self.x0) / self.width - 0.5
+        v = (x.y - self.y0) / self.height - 0.5
+        c0 = ti.min(ti.max(ti.cast(ti.floor(u), ti.i32), 0), self.n_columns - 2)
+        r0 = ti.min(ti.max(ti.cast(ti.floor(v), ti.i32), 0), self.n_rows - 2)
+        fu = ti.min(ti.max(u - c0, 0.0), 1.0)
+        fv = ti.min(ti.max(v - r0, 0.0), 1.0)
+        s, ds = 0.0, ti.math.vec2(0.0)
+        for a, b in ti.static(ti.ndrange(2, 2)):
+            bu = ti.select(a == 1, fu, 1.0 - fu)
+            bv = ti.select(b == 1, fv, 1.0 - fv)
+            full = self.full[c0 + a, r0 + b]
+            s += bu * bv * full
+            ds += ti.math.vec2(ti.select(a == 1, 1.0, -1.0) * bv / self.width, ti.select(b == 1, 1.0, -1.0) * bu / self.height) * full
+        return s, ds
 
     # ---- R at the particles (at r*), the pairs' pressure and the prediction's force ----
 
@@ -277,9 +338,10 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         self._reference()
 
     def export_state(self) -> dict:
-        return {"eta": self.eta.to_numpy(), "started": np.array(self.started[None])}
+        return {"eta": self.eta.to_numpy(), "full": self.full.to_numpy(), "started": np.array(self.started[None])}
 
     def import_state(self, data: dict) -> None:
         if data:
             self.eta.from_numpy(np.asarray(data["eta"]))
+            self.full.from_numpy(np.asarray(data["full"]))
             self.started[None] = int(data["started"])

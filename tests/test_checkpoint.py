@@ -25,9 +25,13 @@ APRON = ["--set", "h_out=none", "--set", "h_weir=0.05", "--set", "apron_end=0.14
                                                        marks=pytest.mark.slow), pytest.param(
     "hydrostatic.py", ["--set", "close_pairs=4", "--set", "collision=true", "--set", "time_step_guard=adapt", "--set", "dt=2e-4"],
     marks=pytest.mark.slow), pytest.param("sand_tank.py", ["--set", "column_width=0.1", "--set", "sand_depth=0.1"],
-                                          marks=pytest.mark.slow)],
+                                          marks=pytest.mark.slow),
+    pytest.param("floating_box.py", ["--set", "pressure_gradient=hydrostatic_reference", "--set", "body_film=drain",
+                                     "--set", "body_density=1500", "--set", "body_y=0.05", "--set", "body_height=0.06"],
+                 marks=pytest.mark.slow)],
                          ids=["dam_break_f64", "plunging_f32", "plunging_log_inflow_f32", "apron_of_blocks_f32",
-                              "compressed_tank_guard_collision_f32", "collapsing_sand_f32"])
+                              "compressed_tank_guard_collision_f32", "collapsing_sand_f32",
+                              "sinking_box_hydrostatic_reference_f32"])
 def test_resumed_run_equals_an_uninterrupted_one(scene, extra, tmp_path):
     common = [SCENES / scene, "--set", "l0=0.01", "--no-video", "--checkpoint-every", "0.02", *extra]
     straight = run_cli(*common, "--t-end", "0.04", "--out", tmp_path / "straight")

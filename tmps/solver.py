@@ -33,9 +33,8 @@ import typing
 import numpy as np
 import taichi as ti
 
-from tmps.errors import require
-
 from tmps.effects import FreeSlip, Gravity, Viscosity
+from tmps.errors import require
 from tmps.kinds import Kind
 from tmps.neighbours import NeighbourGrid
 from tmps.runtime import serialize_light_loops
@@ -105,7 +104,7 @@ class Solver:
         # static in the kernels: (3)'s pair terms are equal and opposite unless an effect sets the pairs' pressure
         self.symmetric_pairs = not any(e.sets_pressure_pairs for e in scene.effects)
         # a body's pressure force may be its WALL particles' reactions where the pairs stay equal and opposite
-        self.pairs_equal_and_opposite = all(getattr(e, "pairs_equal_and_opposite", False) for e in scene.effects if e.sets_pressure_pairs)
+        self.pairs_equal_and_opposite = all(e.pairs_equal_and_opposite for e in scene.effects if e.sets_pressure_pairs)
         self.reference = None  # set by the hydrostatic reference's runtime (tmps/effects/hydrostatic_reference.py)
         self.l0 = ph.l0
         # the ids [lo, hi) of the particles of moving solids (the rigid bodies), for the effects that tell them from walls

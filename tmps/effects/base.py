@@ -99,6 +99,7 @@ class Effect:
     runtime_class: typing.ClassVar[type] = None  # set by ``carried_by``; None where the core step carries it
     parameters: typing.ClassVar[tuple] = ()  # the scene parameters it declares (Parameter)
     sets_pressure_pairs: typing.ClassVar[bool] = False  # its runtime has ``pressure_pair``: (3)'s pairs are then not equal and opposite
+    pairs_equal_and_opposite: typing.ClassVar[bool] = False  # ... unless its pairs' pressure is symmetric in i and j
     step_order: typing.ClassVar[int] = 100  # effects switched on by parameters: built, and act at one point of the step, in this order
 
     def __post_init__(self):

@@ -93,12 +93,10 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         grid, l0 = solver.grid, solver.l0
         self.l0 = float(l0)
         self.x0, self.y0 = (float(v) for v in grid.origin)
-        self.width = float(CELL_OVER_L0 * l0)
-        self.height = float(CELL_OVER_L0 * l0)
-        self.n_columns = max(2, int(math.ceil(grid.nx * grid.cell[0] / self.width)))
-        self.n_rows = max(2, int(math.ceil(grid.ny * grid.cell[1] / self.height)))
+        self.size = float(CELL_OVER_L0 * l0)  # a cell's width and height
+        self.n_columns = max(2, int(math.ceil(grid.nx * grid.cell[0] / self.size)))
+        self.n_rows = max(2, int(math.ceil(grid.ny * grid.cell[1] / self.size)))
         self.rho_g = float(solver.rho0 * -solver.g[1])
-        self.g_down = float(-solver.g[1])
         self.rho = float(solver.rho0)
         self.pb = float(record.background)
         lo, hi = solver.moving_solid_ids
@@ -123,8 +121,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
 
     @ti.func
     def cell_of(self, x):
-        c = ti.min(ti.max(ti.cast(ti.floor((x.x - self.x0) / self.width), ti.i32), 0), self.n_columns - 1)
-        r = ti.min(ti.max(ti.cast(ti.floor((x.y - self.y0) / self.height), ti.i32), 0), self.n_rows - 1)
+        c = ti.min(ti.max(ti.cast(ti.floor((x.x - self.x0) / self.size), ti.i32), 0), self.n_columns - 1)
+        r = ti.min(ti.max(ti.cast(ti.floor((x.y - self.y0) / self.size), ti.i32), 0), self.n_rows - 1)
         return c, r
 
     @ti.func
@@ -138,19 +136,17 @@ class HydrostaticReferenceRuntime(InStepRuntime):
         for i in range(ti.select(go, self.solver.state.n_live[None], 0)):
             kind = self.particles[i].kind
             x = self.particles[i].x
-            if kind == FLUID or kind == INFLOW:
-                c, r = self.cell_of(x)
+            c, r = self.cell_of(x)
+            water = kind == FLUID or kind == INFLOW
+            body = (kind == WALL or kind == DUMMY) and self.solid_lo <= self.particles[i].id < self.solid_hi
+            if water:
                 ti.atomic_max(self.top[c, r], x.y)
                 ti.atomic_add(self.head[c, r], x.y + self.particles[i].p / self.rho_g)
                 ti.atomic_add(self.count[c, r], 1)
-            elif kind == WALL or kind == DUMMY:
-                if self.solid_lo <= self.particles[i].id < self.solid_hi:
-                    c, r = self.cell_of(x)
-                    self.solid[c, r] = 1
+            elif body:
+                self.solid[c, r] = 1
             # a cell is full if water, a body or a wall in the water (P > 0) fills most of it
-            body = self.solid_lo <= self.particles[i].id < self.solid_hi
-            if kind == FLUID or kind == INFLOW or (kind == WALL and self.particles[i].p > 0.0) or (body and kind == DUMMY):
-                c, r = self.cell_of(x)
+            if water or (kind == WALL and self.particles[i].p > 0.0) or (body and kind == DUMMY):
                 ti.atomic_add(self.filled[c, r], 1)
         for c in range(ti.select(go, self.n_columns, 0)):  # each column from the top down
             level = NO_WATER
@@ -235,9 +231,10 @@ class HydrostaticReferenceRuntime(InStepRuntime):
 
     @ti.func
     def at(self, x):
-        """R and grad R at point x: rho_w g (eta - y)+ with eta linear in x between columns' centres."""
+        """R and grad R at point x: S rho_w g (eta - y)+, eta linear in x between the columns' centres
+        and S, the cells' fullness, bilinear between their centres (_fullness)."""
         c, r = self.cell_of(x)
-        centre = self.x0 + (c + 0.5) * self.width
+        centre = self.x0 + (c + 0.5) * self.size
         side = ti.select(x.x >= centre, 1, -1)
         n = ti.min(ti.max(c + side, 0), self.n_columns - 1)
         here, there = self._eta_of(c, r), self._eta_of(n, r)
@@ -247,12 +244,12 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             there = here
         rp, grad = 0.0, ti.math.vec2(0.0)
         if here > NO_WATER:
-            f = ti.abs(x.x - centre) / self.width
+            f = ti.abs(x.x - centre) / self.size
             eta = here + f * (there - here)
             if eta > x.y:
                 s, ds = self._fullness(x)
                 rp = self.rho_g * s * (eta - x.y)
-                grad = self.rho_g * (s * ti.math.vec2(side * (there - here) / self.width, -1.0) + (eta - x.y) * ds)
+                grad = self.rho_g * (s * ti.math.vec2(side * (there - here) / self.size, -1.0) + (eta - x.y) * ds)
         return rp, grad
 
     def has_bodies(self) -> bool:
@@ -268,7 +265,7 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             co, sn = ti.cos(contact.theta[b]), ti.sin(contact.theta[b])
             for c in range(lo_c, hi_c + 1):
                 for r in range(lo_r, hi_r + 1):
-                    q = ti.math.vec2(self.x0 + (c + 0.5) * self.width, self.y0 + (r + 0.5) * self.height)
+                    q = ti.math.vec2(self.x0 + (c + 0.5) * self.size, self.y0 + (r + 0.5) * self.size)
                     local = q - contact.x[b]
                     local = ti.math.vec2(co * local.x + sn * local.y, -sn * local.x + co * local.y)
                     inside = local.norm() <= contact.half[b].x  # a disc
@@ -280,8 +277,8 @@ class HydrostaticReferenceRuntime(InStepRuntime):
     @ti.func
     def _fullness(self, x):
         """S and grad S at x: the cells' fullness, bilinear between their centres."""
-        u = (x.x - self.x0) / self.width - 0.5
-        v = (x.y - self.y0) / self.height - 0.5
+        u = (x.x - self.x0) / self.size - 0.5
+        v = (x.y - self.y0) / self.size - 0.5
         c0 = ti.min(ti.max(ti.cast(ti.floor(u), ti.i32), 0), self.n_columns - 2)
         r0 = ti.min(ti.max(ti.cast(ti.floor(v), ti.i32), 0), self.n_rows - 2)
         fu = ti.min(ti.max(u - c0, 0.0), 1.0)
@@ -292,7 +289,7 @@ class HydrostaticReferenceRuntime(InStepRuntime):
             bv = ti.select(b == 1, fv, 1.0 - fv)
             full = self.full[c0 + a, r0 + b]
             s += bu * bv * full
-            ds += ti.math.vec2(ti.select(a == 1, 1.0, -1.0) * bv / self.width, ti.select(b == 1, 1.0, -1.0) * bu / self.height) * full
+            ds += ti.math.vec2(ti.select(a == 1, 1.0, -1.0) * bv / self.size, ti.select(b == 1, 1.0, -1.0) * bu / self.size) * full
         return s, ds
 
     # ---- R at the particles (at r*), the pairs' pressure and the prediction's force ----
